@@ -22,6 +22,7 @@ LAYERS: list[tuple[str, ...]] = [
     (
         "report",
         "recording",
+        "recording_blueprint",
         "recording_geometry",
         "recording_series",
         "recording_columns",

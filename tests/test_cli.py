@@ -155,3 +155,56 @@ def test_plan_refuses_a_rate_that_is_not_positive_and_finite(tmp_path: Path, cap
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--rate" in err, err
     assert not (tmp_path / "o.csv").exists()
+
+
+@pytest.mark.parametrize("flag", ["--json", "--rrd", "--out"])
+def test_an_output_in_a_missing_directory_is_refused_up_front(tmp_path: Path, capsys, flag: str) -> None:
+    path = write(tmp_path, SCENARIO)
+    target = tmp_path / "missing" / ("o.csv" if flag == "--out" else "o.rrd")
+    verb = "plan" if flag == "--out" else "run"
+    assert main([verb, str(path), flag, str(target)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{flag}: directory does not exist" in err, err
+    assert list(tmp_path.iterdir()) == [path]
+
+
+def _read_entities(path: Path) -> set[str]:
+    from rerun.chunk import RrdReader
+
+    return {chunk.entity_path for chunk in RrdReader(path).stream().to_chunks()}
+
+
+def test_interrupted_run_records_the_finished_planners(tmp_path: Path, monkeypatch, capsys) -> None:
+    import trajsim.run
+
+    real = trajsim.run.iter_scenario
+
+    def first_then_interrupt(*args, **kwargs):
+        items = real(*args, **kwargs)
+        yield next(items)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(trajsim.run, "iter_scenario", first_then_interrupt)
+    rrd, out = tmp_path / "r.rrd", tmp_path / "r.json"
+    assert main(["run", str(write(tmp_path, SCENARIO)), "--rrd", str(rrd), "--json", str(out)]) == 130
+    assert set(json.loads(out.read_text())["planners"]) == {"quintic"}
+    entities = _read_entities(rrd)
+    assert "/quintic/joints/position/actual" in entities and not any(e.startswith("/cubic") for e in entities)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json", "r.rrd", "s.toml"]
+
+
+def test_a_recording_that_fails_costs_the_recording_only(tmp_path: Path, monkeypatch, capsys) -> None:
+    import trajsim.recording
+
+    def broken(self, result) -> None:
+        raise RuntimeError("encoder exploded")
+
+    monkeypatch.setattr(trajsim.recording.Recording, "add", broken)
+    rrd, out = tmp_path / "r.rrd", tmp_path / "r.json"
+    assert main(["run", str(write(tmp_path, SCENARIO)), "--rrd", str(rrd), "--json", str(out)]) == 1
+    assert set(json.loads(out.read_text())["planners"]) == {"quintic", "cubic"}  # both still ran
+    err = capsys.readouterr().err
+    assert [line for line in err.splitlines() if "error" in line] == [
+        f"trajsim: error: {rrd}: recording failed, not written: RuntimeError: encoder exploded"
+    ]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json", "s.toml"]

@@ -491,6 +491,65 @@ def test_colliding_labels_rejected(robot, tmp_path) -> None:
     assert list(tmp_path.iterdir()) == []
 
 
+def _component_values(data: dict[str, list[pa.RecordBatch]]) -> dict[tuple[str, str], list]:
+    """Every (entity, column) of a read recording with its time-sorted values, row ids left out."""
+    out = {}
+    for entity, batches in data.items():
+        for name in {n for b in batches for n in b.schema.names}:
+            if name not in ("sim_time", "rerun.controls.RowId", "RecordingInfo:start_time"):
+                times, values = _column(batches, name)
+                out[entity, name] = (None if times is None else times.tolist(), values)
+    return out
+
+
+def test_streamed_recording_equals_one_written_at_the_end(written, robot, run, tmp_path) -> None:
+    # `trajsim run` adds each planner as it finishes; the file must hold what write_recording writes.
+    path = tmp_path / "streamed.rrd"
+    results = _results(run)
+    with recording.Recording(
+        path, scenario_name="test", robot=robot, scenario_text="a sine", pose_rate_hz=1000.0
+    ) as streamed:
+        for result in results:
+            streamed.add(result)
+            assert not path.exists()  # nothing at `path` until the recording is complete
+        assert streamed.close("| a | b |\n|---|---|\n| 1 | 2 |") == path
+    verify_rrd(path)
+    _, at_the_end = written
+    got, expected = _component_values(_read(path)), _component_values(at_the_end)
+    assert sorted(got) == sorted(expected)
+    differ = [key for key in expected if got[key] != expected[key]]  # not `==` on the dicts: huge diffs
+    assert not differ, differ
+    assert RrdReader(path).blueprints()
+
+
+def test_recording_left_unclosed_leaves_no_file(robot, run, tmp_path) -> None:
+    target = tmp_path / "keep.rrd"
+    target.write_bytes(b"old")
+    ok, failed = _results(run)
+    with (
+        pytest.raises(RuntimeError, match="planner crashed"),
+        recording.Recording(target, scenario_name="s", robot=robot) as open_recording,
+    ):
+        open_recording.add(ok)
+        raise RuntimeError("planner crashed")
+    assert target.read_bytes() == b"old" and [p.name for p in tmp_path.iterdir()] == ["keep.rrd"]
+    with recording.Recording(target, scenario_name="s", robot=robot) as rec:
+        rec.add(failed)
+        with pytest.raises(ValueError, match="collides"):
+            rec.add(PlannerResult("broken", "cubic", "failed"))
+        rec.close()
+        with pytest.raises(ValueError, match="closed"):
+            rec.add(ok)
+    verify_rrd(target)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.rrd"]
+
+
+def test_colliding_labels_given_up_front_rejected_before_any_file(robot, tmp_path) -> None:
+    with pytest.raises(ValueError, match="collide"):
+        recording.Recording(tmp_path / "c.rrd", scenario_name="s", robot=robot, labels=["a b", "a_b"])
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_view(tmp_path, monkeypatch, capsys) -> None:
     with pytest.raises(ValueError, match=r"missing\.rrd"):
         recording.view(tmp_path / "missing.rrd")

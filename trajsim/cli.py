@@ -8,6 +8,7 @@ no traceback), 130 when interrupted (finished results are still written).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import sys
 from collections.abc import Sequence
@@ -24,50 +25,71 @@ def _err(message: str) -> None:
     print(f"trajsim: error: {one_line(message)}", file=sys.stderr)
 
 
+def _output_file(flag: str, path: str | None) -> None:
+    """Refuse an output path whose directory is missing now, not after the run has been computed."""
+    if path is not None and not Path(path).parent.is_dir():
+        raise ScenarioError(path, flag, f"directory does not exist: {Path(path).parent}")
+
+
+def _open_recording(args: argparse.Namespace, scenario, robot, labels: list[str]):
+    """The `--rrd` recording, open before the first planner runs so each is logged as it finishes."""
+    if not args.rrd:
+        return contextlib.nullcontext()
+    from trajsim.recording import Recording
+
+    try:
+        return Recording(
+            args.rrd, scenario_name=scenario.name, robot=robot, scenario_text=scenario.text, labels=labels
+        )
+    except ValueError as exc:
+        raise ScenarioError(args.rrd, "--rrd", str(exc)) from None
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    from trajsim.report import format_table, to_json, write_json
+    from trajsim.report import format_markdown, format_table, to_json, write_json
     from trajsim.results import ScenarioResult
     from trajsim.run import check_expectations, iter_scenario, load_scenario_robot
     from trajsim.scenario import load_scenario
 
+    _output_file("--json", args.json)
+    _output_file("--rrd", args.rrd)
     scenario = load_scenario(args.scenario)
     robot = load_scenario_robot(scenario)
+    labels = [p.name for p in scenario.planners if not args.planner or p.name in args.planner]
     results = {}
-    interrupted = False
-    try:
-        for _, result in iter_scenario(scenario, only=args.planner or None, robot=robot):
-            results[result.label] = result
-            if not args.quiet:
-                log = result.log
-                took = f" in {log.wall_time_s:.2f} s" if log is not None else ""
-                print(f"  {result.label}: {result.status}{took}", file=sys.stderr)
-    except KeyboardInterrupt:
-        interrupted = True
-        _err(f"interrupted; writing the {len(results)} finished planner(s)")
-    failures = tuple(check_expectations(scenario.expect, results))
-    outcome = ScenarioResult(scenario.name, robot.name, str(scenario.path), results, failures)
-    if args.json:
-        write_json(args.json, to_json(outcome))
-    if args.rrd and results:
-        from trajsim.recording import write_recording
-        from trajsim.report import format_markdown
-
-        write_recording(
-            args.rrd,
-            scenario_name=scenario.name,
-            robot=robot,
-            results=list(results.values()),
-            scenario_text=scenario.text,
-            table_markdown=format_markdown(outcome),
-        )
+    interrupted = recording_failed = False
+    with _open_recording(args, scenario, robot, labels) as recording:
+        try:
+            for _, result in iter_scenario(scenario, only=args.planner or None, robot=robot):
+                results[result.label] = result
+                if recording is not None:
+                    try:
+                        recording.add(result)  # now: Rerun encodes it while the next planner runs
+                    except Exception as exc:  # a bug in recording must not cost the run's results
+                        _err(f"{args.rrd}: recording failed, not written: {type(exc).__name__}: {exc}")
+                        recording.discard()
+                        recording, recording_failed = None, True
+                if not args.quiet:
+                    log = result.log
+                    took = f" in {log.wall_time_s:.2f} s" if log is not None else ""
+                    print(f"  {result.label}: {result.status}{took}", file=sys.stderr)
+        except KeyboardInterrupt:
+            interrupted = True
+            _err(f"interrupted; writing the {len(results)} finished planner(s)")
+        failures = tuple(check_expectations(scenario.expect, results))
+        outcome = ScenarioResult(scenario.name, robot.name, str(scenario.path), results, failures)
+        if args.json:
+            write_json(args.json, to_json(outcome))
+        if recording is not None and results:
+            recording.close(format_markdown(outcome))
     if not args.quiet:
         print(format_table(outcome))
-        for path in (args.json, args.rrd):
+        for path in (args.json, args.rrd if results and not recording_failed else None):
             if path:
                 print(f"wrote {path}", file=sys.stderr)
     if interrupted:
         return EXIT_INTERRUPTED
-    return EXIT_FAILED if failures else EXIT_OK
+    return EXIT_FAILED if failures or recording_failed else EXIT_OK
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
@@ -76,6 +98,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from trajsim.scenario import load_scenario
 
     out = Path(args.out)
+    _output_file("--out", args.out)
     if out.suffix not in (".csv", ".npz"):
         raise ScenarioError(str(out), "--out", "must end in .csv or .npz")
     if not (math.isfinite(args.rate) and args.rate > 0):

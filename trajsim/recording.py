@@ -1,5 +1,9 @@
 """Rerun recording of a run: every planner's arm, paths, joint plots and events in one `.rrd` file.
 
+`Recording` takes each planner's result as soon as it is measured, so Rerun's
+encoder thread compresses one planner's series while the next one simulates
+(`trajsim run` streams this way); `write_recording` records finished results.
+
 Everything time-varying is on the `sim_time` timeline (simulated seconds) and is
 sent with `send_columns`, one call per entity; geometry and styles are static.
 Entity paths, with `{p}` the planner's label (made path-safe: other characters
@@ -24,10 +28,10 @@ than letters, digits and `_-.` become `_`):
                                            torque (rad, rad/s, rad/s^2, rad/s^3, N m)
     /{p}/joints/tracking_error             Scalars q_ref - q (rad), instance j = joint j
 
-The blueprint compares planners in place: per quantity a grid of one plot per
-joint, each showing every planner's reference and simulation of that joint
-(instance j, picked by a per-view `SeriesLines.visible_series` default) and its
-limits; a tracking-error grid likewise; the 3D arms side by side.
+The blueprint (`trajsim.recording_blueprint`) compares planners in place: per
+quantity a grid of one plot per joint, each showing every planner's reference
+and simulation of that joint and its limits; a tracking-error grid likewise;
+the 3D arms side by side.
 
 Rerun stores geometry (translations, quaternions, line-strip points) as float32;
 every `Scalars` series is float64 (Rerun's `Scalars` type), so the
@@ -50,26 +54,18 @@ import os
 import subprocess
 import sys
 import uuid
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
+from types import TracebackType
 
 import numpy as np
 import rerun as rr
-import rerun.blueprint as rrb
 
-from trajsim.recording_columns import scalars_column, time_column
-from trajsim.recording_geometry import (
-    Geometry,
-    arm_geometry,
-    entity_part,
-    log_arm_geometry,
-    log_body_poses,
-    log_ee,
-)
+from trajsim.recording_blueprint import build_blueprint, has_log, planner_root
+from trajsim.recording_columns import TimeIndex, scalars_column, time_column
+from trajsim.recording_geometry import Geometry, arm_geometry, log_arm_geometry, log_body_poses, log_ee
 from trajsim.recording_series import (
-    QUANTITIES,
     derived_series,
-    limit_bounds,
     limit_events,
     log_events,
     log_joint_series,
@@ -81,34 +77,13 @@ from trajsim.results import Event, PlannerResult
 from trajsim.sim.robot import Robot
 
 APPLICATION_ID = "trajsim"
-_SPATIAL = ["$origin/arm/**", "$origin/ee/path/**", "$origin/ee/frames"]
 
 
-def _roots(results: Sequence[PlannerResult]) -> list[str]:
-    """Each planner's entity root `/{label}`; labels must stay distinct once made path-safe."""
-    roots = [f"/{entity_part(r.label)}" for r in results]
-    if len(set(roots)) != len(roots):
-        raise ValueError(f"`results` labels collide as entity paths: {[r.label for r in results]}")
-    return roots
+def _markdown(text: str) -> rr.TextDocument:
+    return rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN)
 
 
-def _has_log(result: PlannerResult) -> bool:
-    return result.log is not None and result.log.steps > 0
-
-
-def _log_measured(rec: rr.RecordingStream, root: str, index: int, result: PlannerResult) -> None:
-    """A planner's status and the series its log holds as they are (nothing to compute)."""
-    status = f"**{result.label}** ({result.kind}): {result.status}" + (
-        f"\n\n{result.error}" if result.error else ""
-    )
-    rec.log(f"{root}/status", rr.TextDocument(status, media_type=rr.MediaType.MARKDOWN), static=True)
-    if not _has_log(result):
-        return
-    log_joint_series(rec, root, index, result.label, logged_series(result))
-    log_tracking_error(rec, root, index, result.label, result.log)
-
-
-def _log_derived(
+def _log_planner(
     rec: rr.RecordingStream,
     root: str,
     index: int,
@@ -117,21 +92,32 @@ def _log_derived(
     result: PlannerResult,
     pose_rate_hz: float,
 ) -> None:
-    """A planner's arm, paths, computed series and events; without a log, an error entry only."""
-    log = result.log
+    """One planner: status, series, arm, paths and events; without a log, an error entry only.
+
+    The series the log holds as they are go first, so that Rerun's encoder
+    thread works through those bytes while this one computes the derived ones.
+    """
+    status = f"**{result.label}** ({result.kind}): {result.status}" + (
+        f"\n\n{result.error}" if result.error else ""
+    )
+    rec.log(f"{root}/status", _markdown(status), static=True)
     events: list[Event] = list(result.events)
+    log = result.log
     if log is None or log.steps == 0:
         reason = result.error or "no simulation log"
         events.append(Event(0.0, "failure", f"{result.label} has no log ({result.status}): {reason}"))
         log_events(rec, root, events)
         return
+    times = TimeIndex()
+    series = logged_series(result)
+    log_joint_series(rec, root, index, result.label, series, times)
+    log_tracking_error(rec, root, index, result.label, log, times)
     log_arm_geometry(rec, root, geometry)
     log_body_poses(rec, root, robot.model, log, pose_rate_hz)
     derived, joint_ref_path = derived_series(result, robot)
     pose_ref = result.pose_reference
-    log_ee(rec, root, log, pose_ref, joint_ref_path if pose_ref is None else pose_ref.position)
-    log_joint_series(rec, root, index, result.label, derived)
-    series = logged_series(result)
+    log_ee(rec, root, log, pose_ref, joint_ref_path if pose_ref is None else pose_ref.position, times)
+    log_joint_series(rec, root, index, result.label, derived, times)
     for quantity, parts in derived.items():
         series.setdefault(quantity, {}).update(parts)
     events += limit_events(series, robot)
@@ -140,74 +126,126 @@ def _log_derived(
     log_events(rec, root, events)
     # A marker at each event time, so the plots' time cursor can jump to it.
     if events:
-        times = sorted(e.time_s for e in events)
-        rec.send_columns(f"{root}/events/marker", [time_column(times)], scalars_column(np.ones(len(times))))
+        marks = sorted(e.time_s for e in events)
+        rec.send_columns(f"{root}/events/marker", [time_column(marks)], scalars_column(np.ones(len(marks))))
 
 
-def _joint_grid(name: str, joints: list[str], contents: list[list[str]]) -> rrb.Grid:
-    """One plot per joint j over `contents[j]`, each showing only instance j of its entities.
+class Recording:
+    """One `.rrd` being written: planners are added as they finish, and the file appears on `close`.
 
-    The instance is picked by a per-view default of `SeriesLines.visible_series`
-    (one component per view) rather than by per-entity overrides, which cost
-    three blueprint rows per entity and view.
+    The data goes to a temporary file in the target directory, moved over
+    `path` (`os.replace`) by `close` only, so an existing recording is replaced
+    only by a complete one; `discard`, or leaving a `with` block without
+    `close`, removes it. A planner without a log (failed) is recorded as its
+    status and an error entry.
+
+    Args:
+        labels: planner labels known up front, checked now for entity-path
+            collisions (each added label is checked again).
+        pose_rate_hz: rate of the 3D body poses (the viewer needs no more than
+            its frame rate); time series keep every logged sample.
+
+    Raises:
+        ValueError: missing directory, bad `pose_rate_hz`, or labels that
+            collide once made path-safe ("a b" and "a_b").
     """
-    views = []
-    for j, joint in enumerate(joints):
-        visible = np.arange(len(joints)) == j
-        views.append(
-            rrb.TimeSeriesView(
-                origin="/",
-                contents=contents[j],
-                name=joint,
-                defaults=[rr.SeriesLines.from_fields(visible_series=visible)],
+
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        scenario_name: str,
+        robot: Robot,
+        scenario_text: str = "",
+        labels: Iterable[str] = (),
+        pose_rate_hz: float = 100.0,
+    ) -> None:
+        self.path = Path(path)
+        if not (np.isfinite(pose_rate_hz) and pose_rate_hz > 0.0):
+            raise ValueError(f"`pose_rate_hz` must be positive and finite, got {pose_rate_hz!r}")
+        if not self.path.parent.is_dir():
+            raise ValueError(f"`path` directory does not exist: {self.path.parent}")
+        labels = list(labels)
+        roots = [planner_root(label) for label in labels]
+        if len(set(roots)) != len(roots):
+            raise ValueError(f"planner labels collide as entity paths: {labels}")
+        self._robot, self._pose_rate_hz = robot, pose_rate_hz
+        self._results: list[PlannerResult] = []
+        self._roots: dict[str, str] = {}
+        self._geometry: Geometry | None = None
+        self._span: tuple[float, float] | None = None
+        # Not tempfile.mkstemp: its 0600 mode would survive os.replace; this name honours the umask.
+        self._tmp = self.path.with_name(f".{self.path.name}.{uuid.uuid4().hex}.tmp")
+        os.close(os.open(self._tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+        self._rec: rr.RecordingStream | None = rr.RecordingStream(APPLICATION_ID)
+        try:
+            self._rec.save(self._tmp)
+            self._rec.send_recording_name(scenario_name)
+            header = f"# {scenario_name}\n\nrobot: `{robot.name}`\n\n{scenario_text}"
+            self._rec.log("/scenario", _markdown(header), static=True)
+        except BaseException:
+            self.discard()
+            raise
+
+    def _stream(self) -> rr.RecordingStream:
+        if self._rec is None:
+            raise ValueError(f"recording {self.path} is already closed")
+        return self._rec
+
+    def add(self, result: PlannerResult) -> None:
+        """Log one planner's result now; its colour is its position in the order added."""
+        rec = self._stream()
+        root = planner_root(result.label)
+        if root in self._roots:
+            raise ValueError(
+                f"planner label {result.label!r} collides with {self._roots[root]!r} as an entity path"
             )
-        )
-    return rrb.Grid(*views, name=name)
+        if has_log(result) and self._geometry is None:
+            self._geometry = arm_geometry(self._robot.model)
+        index = len(self._results)
+        _log_planner(rec, root, index, self._robot, self._geometry or [], result, self._pose_rate_hz)
+        self._roots[root] = result.label
+        self._results.append(result)
+        if result.log is not None and result.log.steps > 0:
+            first, last = float(result.log.t[0]), float(result.log.t[-1])
+            if self._span is not None:
+                first, last = min(self._span[0], first), max(self._span[1], last)
+            self._span = (first, last)
 
+    def close(self, table_markdown: str = "") -> Path:
+        """Add the limits, the metrics table and the layout, complete the file, and move it to `path`."""
+        rec = self._stream()
+        try:
+            if self._span is not None:
+                log_limits(rec, self._robot.limits, self._span)
+            rec.log("/metrics", _markdown(table_markdown or "_no metrics table_"), static=True)
+            layout = build_blueprint(self._robot, self._results)
+            rec.send_blueprint(layout, make_active=False, make_default=True)
+            rec.flush()
+            rec.disconnect()  # closes the file sink, writing the footer
+            self._rec = None
+            os.replace(self._tmp, self.path)
+        except BaseException:
+            self.discard()
+            raise
+        return self.path
 
-def build_blueprint(robot: Robot, results: Sequence[PlannerResult]) -> rrb.Blueprint:
-    """Tabs: overview, one per quantity, tracking error, end effector.
+    def discard(self) -> None:
+        """Stop writing and remove the temporary file; an existing file at `path` is left alone."""
+        if self._rec is not None:
+            self._rec.disconnect()
+            self._rec = None
+        with contextlib.suppress(OSError):
+            self._tmp.unlink()
 
-    The overview puts each planner's 3D arm, status and events side by side,
-    with the scenario and metrics; each quantity tab is a grid of one plot per
-    joint comparing every planner's reference and simulation, with the limits.
-    """
-    roots = _roots(results)
-    logged = [root for r, root in zip(results, roots, strict=True) if _has_log(r)]
-    columns = []
-    for r, root in zip(results, roots, strict=True):
-        panes: list[rrb.View] = (
-            [rrb.Spatial3DView(origin=root, name=r.label, contents=_SPATIAL)] if _has_log(r) else []
-        )
-        panes += [
-            rrb.TextDocumentView(origin=f"{root}/status", name="status"),
-            rrb.TextLogView(origin=f"{root}/events", name="events"),
-        ]
-        columns.append(rrb.Vertical(*panes, row_shares=[4, 1, 2][-len(panes) :], name=r.label))
-    docs = rrb.Vertical(
-        rrb.TextDocumentView(origin="/scenario", name="scenario"),
-        rrb.TextDocumentView(origin="/metrics", name="metrics"),
-    )
-    tabs: list[rrb.Container] = [rrb.Horizontal(*columns, docs, name="overview")]
-    if logged:
-        joints = robot.spec.joint_names
-        for quantity in QUANTITIES:
-            bounds = dict(zip(("lower", "upper"), limit_bounds(robot.limits, quantity), strict=True))
-            contents = [
-                [f"{root}/joints/{quantity}/{which}" for root in logged for which in ("ref", "actual")]
-                + [f"/limits/{quantity}/{which}" for which, b in bounds.items() if np.isfinite(b[j])]
-                for j in range(len(joints))
-            ]
-            tabs.append(_joint_grid(quantity, list(joints), contents))
-        error = [f"{root}/joints/tracking_error" for root in logged]
-        tabs.append(_joint_grid("tracking error", list(joints), [error] * len(joints)))
-        tabs.append(
-            rrb.Horizontal(
-                *[rrb.TimeSeriesView(origin=f"{root}/ee", name=root[1:]) for root in logged],
-                name="end effector",
-            )
-        )
-    return rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=True)
+    def __enter__(self) -> Recording:
+        return self
+
+    def __exit__(
+        self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        if self._rec is not None:
+            self.discard()
 
 
 def write_recording(
@@ -220,53 +258,21 @@ def write_recording(
     table_markdown: str = "",
     pose_rate_hz: float = 100.0,
 ) -> Path:
-    """Write one `.rrd` with every planner of a run, atomically; returns the path written.
+    """Write one `.rrd` with every planner of a finished run, atomically; returns the path written.
 
-    The file is written to a temporary name in the target directory and moved
-    over `path` with `os.replace` only once complete, so an existing recording
-    is replaced only on success. A planner without a log (failed) is still
-    recorded, as its status and an error entry.
-
-    Args:
-        pose_rate_hz: rate of the 3D body poses (the viewer needs no more than
-            its frame rate); time series keep every logged sample.
+    See `Recording` for the arguments and errors.
     """
-    path = Path(path)
-    if not (np.isfinite(pose_rate_hz) and pose_rate_hz > 0.0):
-        raise ValueError(f"`pose_rate_hz` must be positive and finite, got {pose_rate_hz!r}")
-    if not path.parent.is_dir():
-        raise ValueError(f"`path` directory does not exist: {path.parent}")
-    roots = _roots(results)
-    # Not tempfile.mkstemp: its 0600 mode would survive os.replace; this name honours the umask.
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
-    rec = rr.RecordingStream(APPLICATION_ID)
-    try:
-        rec.save(tmp, default_blueprint=build_blueprint(robot, results))
-        rec.send_recording_name(scenario_name)
-        header = f"# {scenario_name}\n\nrobot: `{robot.name}`\n\n{scenario_text}"
-        rec.log("/scenario", rr.TextDocument(header, media_type=rr.MediaType.MARKDOWN), static=True)
-        table = table_markdown or "_no metrics table_"
-        rec.log("/metrics", rr.TextDocument(table, media_type=rr.MediaType.MARKDOWN), static=True)
-        spans = [(r.log.t[0], r.log.t[-1]) for r in results if r.log is not None and r.log.steps > 0]
-        if spans:
-            log_limits(rec, robot.limits, (min(a for a, _ in spans), max(b for _, b in spans)))
-        # Everything the logs hold as they are goes first, so that Rerun's encoder thread
-        # works through those bytes while this one computes the derived series.
-        for index, (result, root) in enumerate(zip(results, roots, strict=True)):
-            _log_measured(rec, root, index, result)
-        geometry = arm_geometry(robot.model) if spans else []
-        for index, (result, root) in enumerate(zip(results, roots, strict=True)):
-            _log_derived(rec, root, index, robot, geometry, result, pose_rate_hz)
-        rec.flush()
-        rec.disconnect()  # closes the file sink, writing the footer
-        os.replace(tmp, path)
-    except BaseException:
-        rec.disconnect()
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
-    return path
+    with Recording(
+        path,
+        scenario_name=scenario_name,
+        robot=robot,
+        scenario_text=scenario_text,
+        labels=[r.label for r in results],
+        pose_rate_hz=pose_rate_hz,
+    ) as recording:
+        for result in results:
+            recording.add(result)
+        return recording.close(table_markdown)
 
 
 def has_display() -> bool:

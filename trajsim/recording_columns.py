@@ -25,6 +25,27 @@ def time_column(t: np.ndarray) -> rr.TimeColumn:
     return rr.TimeColumn(TIMELINE, duration=nanos.astype("timedelta64[ns]"))
 
 
+class TimeIndex:
+    """`time_column`s built once per distinct times array: a planner's series mostly share the log's times.
+
+    Building the column (rounding, casting) costs more than sending a small
+    series, and every joint series of a run would build the same one.
+    """
+
+    def __init__(self) -> None:
+        self._built: list[tuple[np.ndarray, rr.TimeColumn]] = []
+
+    def __call__(self, t: np.ndarray) -> list[rr.TimeColumn]:
+        """The `indexes` argument of `send_columns` for samples at times `t` (s)."""
+        t = np.asarray(t, dtype=float)
+        for times, column in self._built:
+            if t is times or (t.shape == times.shape and np.array_equal(t, times)):
+                return [column]
+        column = time_column(t)
+        self._built.append((t, column))
+        return [column]
+
+
 class _Batch:
     """A ready Arrow array as a Rerun component batch (its `ComponentBatchLike` protocol)."""
 

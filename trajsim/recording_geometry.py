@@ -17,7 +17,7 @@ import numpy as np
 import rerun as rr
 from scipy.spatial.transform import Rotation
 
-from trajsim.recording_columns import scalars_column, time_column, vectors_column
+from trajsim.recording_columns import TimeIndex, scalars_column, time_column, vectors_column
 from trajsim.results import PoseReference
 from trajsim.sim.log import SimLog
 
@@ -174,8 +174,13 @@ def log_ee(
     log: SimLog,
     pose_ref: PoseReference | None,
     ref_path: np.ndarray | None,
+    times: TimeIndex | None = None,
 ) -> None:
-    """End-effector paths (static line strips), position series (float64; x, y, z instances), frames."""
+    """End-effector paths (static line strips), position series (float64; x, y, z instances), frames.
+
+    `times` shares time columns with the planner's other series.
+    """
+    times = times or TimeIndex()
     rec.log(f"{root}/ee/path/actual", rr.LineStrips3D([log.ee_pos], colors=[[255, 140, 0]]), static=True)
     if ref_path is not None:
         rec.log(
@@ -184,11 +189,11 @@ def log_ee(
     # x, y, z as the 3 instances of one entity: one call and one row id per sample, not three.
     axes = rr.SeriesLines(colors=_AXIS_COLORS, names=["x", "y", "z"], widths=[1.5] * 3)
     rec.log(f"{root}/ee/position/actual", axes, static=True)
-    rec.send_columns(f"{root}/ee/position/actual", [time_column(log.t)], scalars_column(log.ee_pos))
+    rec.send_columns(f"{root}/ee/position/actual", times(log.t), scalars_column(log.ee_pos))
     if pose_ref is None:
         return
     n = min(pose_ref.position.shape[0], log.steps)
-    index = [time_column(log.t[:n])]
+    index = times(log.t[:n])
     ref_axes = rr.SeriesLines(
         colors=_AXIS_COLORS // 2 + 127, names=["x ref", "y ref", "z ref"], widths=[1.0] * 3
     )

@@ -15,11 +15,13 @@ so (T, dof) rows cut both by dof x; a per-joint plot shows instance j only
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import rerun as rr
 
 from trajsim.limits import JointLimits
-from trajsim.recording_columns import scalars_column, time_column
+from trajsim.recording_columns import TimeIndex, scalars_column, time_column
 from trajsim.results import Event, PlannerResult
 from trajsim.sim.dynamics import reference_dynamics
 from trajsim.sim.log import SimLog
@@ -123,38 +125,52 @@ def limit_bounds(limits: JointLimits, quantity: str) -> tuple[np.ndarray, np.nda
     return -upper, upper
 
 
-def _scalars(rec: rr.RecordingStream, path: str, t: np.ndarray, values: np.ndarray) -> None:
-    """Rows `values` (T, n) at times `t`, n instances per row, in one `send_columns`."""
-    rec.send_columns(path, [time_column(t)], scalars_column(values))
+def _scalars(rec: rr.RecordingStream, path: str, index: list[rr.TimeColumn], values: np.ndarray) -> None:
+    """Rows `values` (T, n) at the times of `index`, n instances per row, in one `send_columns`."""
+    rec.send_columns(path, index, scalars_column(values))
+
+
+@lru_cache(maxsize=256)
+def series_style(rgb: tuple[int, int, int], name: str, n: int, width: float) -> rr.SeriesLines:
+    """Line style for all `n` instances of an entity (one colour, one legend name).
+
+    Cached: a planner's style repeats for every quantity, and building the
+    archetype costs ~8x logging a built one.
+    """
+    return rr.SeriesLines(colors=[rgb] * n, names=[name] * n, widths=[width] * n)
 
 
 def _style(
     rec: rr.RecordingStream, path: str, rgb: tuple[int, int, int], name: str, n: int, width: float
 ) -> None:
-    """Static line style for all `n` instances of `path` (one colour, one legend name)."""
-    rec.log(path, rr.SeriesLines(colors=[rgb] * n, names=[name] * n, widths=[width] * n), static=True)
+    rec.log(path, series_style(rgb, name, n, width), static=True)
 
 
-def log_joint_series(rec: rr.RecordingStream, root: str, index: int, label: str, series: Series) -> None:
+def log_joint_series(
+    rec: rr.RecordingStream, root: str, index: int, label: str, series: Series, times: TimeIndex
+) -> None:
     """Every (quantity, ref | actual) present in `series` (part or all of `joint_series`), one call each.
 
-    `index` picks the planner's colour, `label` its legend name.
+    `index` picks the planner's colour, `label` its legend name; `times` builds
+    each distinct time column once.
     """
     for quantity, parts in series.items():
-        for which, (times, values) in parts.items():
+        for which, (t, values) in parts.items():
             path = f"{root}/joints/{quantity}/{which}"
             is_ref = which == "ref"
             name = f"{label} {'reference' if is_ref else 'simulation'}"
             style = planner_rgb(index, reference=is_ref)
             _style(rec, path, style, name, values.shape[1], 1.0 if is_ref else 1.5)
-            _scalars(rec, path, times, values)
+            _scalars(rec, path, times(t), values)
 
 
-def log_tracking_error(rec: rr.RecordingStream, root: str, index: int, label: str, log: SimLog) -> None:
+def log_tracking_error(
+    rec: rr.RecordingStream, root: str, index: int, label: str, log: SimLog, times: TimeIndex
+) -> None:
     """`q_ref - q` (rad) at the log's times, one instance per joint."""
     path = f"{root}/joints/tracking_error"
     _style(rec, path, planner_rgb(index), label, log.q.shape[1], 1.5)
-    _scalars(rec, path, log.t, log.q_ref - log.q)
+    _scalars(rec, path, times(log.t), log.q_ref - log.q)
 
 
 def log_limits(rec: rr.RecordingStream, limits: JointLimits, span_s: tuple[float, float]) -> None:
@@ -167,7 +183,23 @@ def log_limits(rec: rr.RecordingStream, limits: JointLimits, span_s: tuple[float
                 continue
             path = f"/limits/{quantity}/{which}"
             _style(rec, path, _LIMIT_RGB, f"{which} limit", bound.size, 1.0)
-            _scalars(rec, path, t, np.tile(np.where(np.isfinite(bound), bound, np.nan), (2, 1)))
+            rows = np.tile(np.where(np.isfinite(bound), bound, np.nan), (2, 1))
+            _scalars(rec, path, [time_column(t)], rows)
+
+
+def _joints_outside(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Mask of the joints (columns of `values` (T, dof)) with a sample outside [lower, upper]; NaN is not.
+
+    Reductions along axis 0 of a narrow (T, dof) array run ~30x slower per
+    element than over a flat one, so a flat check answers the usual "nothing
+    outside" case, and only otherwise are the columns reduced (transposed).
+    """
+    if values.size == 0:
+        return np.zeros(values.shape[1], dtype=bool)
+    if values.max() <= upper.min() and values.min() >= lower.max():  # False when NaN: checked below
+        return np.zeros(values.shape[1], dtype=bool)
+    columns = np.ascontiguousarray(values.T)
+    return (np.fmax.reduce(columns, axis=1) > upper) | (np.fmin.reduce(columns, axis=1) < lower)
 
 
 def limit_events(series: Series, robot: Robot) -> list[Event]:
@@ -177,15 +209,13 @@ def limit_events(series: Series, robot: Robot) -> list[Event]:
         lower, upper = limit_bounds(robot.limits, quantity)
         for which, source in (("ref", "reference"), ("actual", "simulation")):
             t, values = series[quantity][which]
-            # |x| > limit for the symmetric limits: one pass over the (T, dof) values instead of two.
-            outside = (
-                (values < lower) | (values > upper) if quantity == "position" else np.abs(values) > upper
-            )
-            for j in np.flatnonzero(outside.any(axis=0)):
-                k = int(np.argmax(outside[:, j]))
-                bound = upper[j] if values[k, j] > upper[j] else lower[j]
+            leaves = _joints_outside(values, lower, upper)
+            for j in np.flatnonzero(leaves):
+                column = values[:, j]
+                k = int(np.argmax((column > upper[j]) | (column < lower[j])))
+                bound = upper[j] if column[k] > upper[j] else lower[j]
                 text = (
-                    f"{source}: {robot.spec.joint_names[j]} {quantity} {values[k, j]:.4g} "
+                    f"{source}: {robot.spec.joint_names[j]} {quantity} {column[k]:.4g} "
                     f"beyond limit {bound:.4g} (first violation)"
                 )
                 events.append(Event(float(t[k]), "limit_violation", text))
