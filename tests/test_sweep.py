@@ -10,6 +10,7 @@ import math
 import os
 import shutil
 import signal
+import socket
 import sqlite3
 import statistics as pystats
 import subprocess
@@ -471,3 +472,17 @@ def test_resume_and_out_are_checked(tmp_path, capsys) -> None:
     assert main(["sweep", str(scenario), "--trials", "1", "--jobs", "2", "--ray", "local", "--out", out]) == 2
     assert "--ray" in capsys.readouterr().err
     assert len(_rows(Path(out) / "results.db")) == len(PLANNERS)  # nothing was added or lost
+
+
+def test_an_unreachable_ray_address_is_refused_quickly(tmp_path, capsys) -> None:
+    pytest.importorskip("ray")
+    with socket.socket() as probe:  # a port nothing listens on: bound, then released
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    out = tmp_path / "out"
+    assert main(["sweep", str(_write(tmp_path)), "--trials", "1", "--ray", f"127.0.0.1:{port}",
+                 "--out", str(out)]) == 2  # fmt: skip
+    # Our message, so the check ran before ray.init (which retries such an address for minutes).
+    err = capsys.readouterr().err.strip()
+    assert err.splitlines() == [err] and f"--ray 127.0.0.1:{port}: no Ray head answers there" in err
+    assert not (out / "results.db").exists()  # refused before the sweep's database was created

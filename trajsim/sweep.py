@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import socket
 import sys
 import time
 import tomllib
@@ -108,6 +109,28 @@ def _local(jobs: int, calls: list[tuple]) -> Iterator[list[dict[str, Any]]]:
             raise
 
 
+RAY_CONNECT_TIMEOUT_S = 5.0
+
+
+def _check_reachable(address: str, timeout_s: float = RAY_CONNECT_TIMEOUT_S) -> None:
+    """Refuse a `host:port` (or `ray://host:port`) that no TCP connection reaches.
+
+    `ray.init` retries an unreachable head for minutes (seen: > 2 min for
+    127.0.0.1:1 with Ray 2.60) without an error; "auto" and "local" are not
+    addresses and are left to Ray, which answers those quickly.
+    """
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not port.isdigit():
+        return
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        why = exc.strerror or type(exc).__name__
+        message = f"--ray {address}: no Ray head answers there within {timeout_s:g} s ({why})"
+        raise TrajsimError(message) from None
+
+
 def _ray_connect(address: str):
     """Ray, initialised: a new local instance for "local", else the cluster at `address`."""
     try:
@@ -115,6 +138,7 @@ def _ray_connect(address: str):
     except ImportError:
         raise TrajsimError("--ray needs Ray: pip install 'trajsim[ray]'") from None
     if not ray.is_initialized():
+        _check_reachable(address)
         try:
             if address == "local":
                 ray.init(include_dashboard=False, log_to_driver=False)
