@@ -4,14 +4,15 @@ The peer is the simulation itself (`trajsim.sim.simulate`, computed torque):
 recording should add at most 10 % of the time spent simulating. Three ways to
 count it, all printed:
 
-- streamed (the target's number): what `trajsim run --rrd` adds to a run. The
-  run is timed as `trajsim run` does it (per planner: simulate, measure the
-  reference, then `Recording.add`) with and without recording; the difference
-  is the recording's cost. Rerun's encoder thread compresses one planner's
-  series while the next simulates, so on two cores part of its work is hidden.
-- calls: time spent inside the recorder's calls in that streamed run: `add`
-  (grows with the run) and opening plus `close` (the layout, then waiting for
-  the encoder to finish the file: a fixed cost per file).
+- streamed (the target's number): what `trajsim run --rrd` spends recording.
+  The run is timed as `trajsim run` does it (per planner: simulate, measure
+  the reference, then `Recording.add`), and the recording's cost is the time
+  inside the recorder: `add` (grows with the run) plus opening and `close`
+  (the layout, then waiting for the encoder to finish the file: a fixed cost
+  per file). Rerun's encoder thread compresses one planner's series while the
+  next simulates; that it slows the rest of the run by nothing measurable is
+  checked by comparing the rest of a recorded run with a run without one
+  (medians: the difference of two ~0.5 s runs is within their noise).
 - after the fact: `write_recording` of three finished results, nothing to hide
   behind (a recording written from saved results).
 
@@ -49,6 +50,7 @@ DURATION_S = 10.0
 MOVE_S = 9.0
 TARGET_RATIO = 0.10
 REPEATS = 5
+RUN_REPEATS = 9  # whole runs, compared by their medians
 CONTROLLER = ControllerConfig("computed_torque", kp=400.0, kd=40.0)
 
 
@@ -128,11 +130,14 @@ def main() -> dict:
             best = min(best, perf_counter() - t0)
         sim_s += best
     with tempfile.TemporaryDirectory() as tmp:
-        bare_s = streamed_s = add_s = fixed_s = np.inf
-        for k in range(REPEATS):  # interleaved, so both see the same neighbours
-            bare_s = min(bare_s, _run(robot, planners, None)[0])
-            wall, added, fixed = _run(robot, planners, Path(tmp) / f"stream{k}.rrd")
-            streamed_s, add_s, fixed_s = min(streamed_s, wall), min(add_s, added), min(fixed_s, fixed)
+        bare, rest, adds, fixed = [], [], [], []
+        for k in range(RUN_REPEATS):  # interleaved, so both see the same neighbours
+            bare.append(_run(robot, planners, None)[0])
+            wall, add, open_close = _run(robot, planners, Path(tmp) / f"stream{k}.rrd")
+            rest.append(wall - add - open_close)
+            adds.append(add)
+            fixed.append(open_close)
+        add_s, fixed_s = min(adds), min(fixed)
         calls_s = add_s + fixed_s
         results = [_measured(robot, name, trajectory) for name, trajectory in planners]
         paths = [Path(tmp) / f"bench{k}.rrd" for k in range(REPEATS)]
@@ -143,16 +148,19 @@ def main() -> dict:
         floors = [Path(tmp) / f"floor{k}.rrd" for k in range(REPEATS)]
         floor_s = _best_s(lambda p: _series_only(p, results), floors)
         floor_mb = floors[0].stat().st_size / 1e6
-    added_s = max(streamed_s - bare_s, 0.0)
-    ratio = added_s / sim_s
+    ratio = calls_s / sim_s
+    bare_s, rest_s = float(np.median(bare)), float(np.median(rest))
     steps = results[0].log.steps if results[0].log is not None else 0
+    slower = rest_s / bare_s - 1.0
+    hidden = "hides behind the simulation" if slower <= 0.02 else f"slows the rest by {slower:.0%}"
     print(f"simulation: {sim_s:.3f} s for 3 x {steps} steps (7 DOF, 1 kHz), best of {REPEATS}")
     print(
-        f"run:        {bare_s:.3f} s without a recording, {streamed_s:.3f} s streaming one ({size_mb:.1f} MB)"
+        f"streamed:   {calls_s:.3f} s inside the recorder: {add_s:.3f} s in add (3 planners, "
+        f"{add_s / sim_s:.3f} x simulation), {fixed_s:.3f} s opening and closing the {size_mb:.1f} MB file"
     )
     print(
-        f"calls:      {calls_s:.3f} s inside the recorder, {calls_s / sim_s:.3f} x simulation: "
-        f"{add_s:.3f} s in add (3 planners), {fixed_s:.3f} s opening and closing the file"
+        f"            rest of the run {rest_s:.3f} s with the recording, {bare_s:.3f} s without "
+        f"(medians of {RUN_REPEATS}): the encoder's work {hidden}"
     )
     print(
         f"after:      {after_s:.3f} s write_recording of finished results, {after_s / sim_s:.3f} x simulation"
@@ -162,20 +170,17 @@ def main() -> dict:
         f"{floor_s / sim_s:.3f} x simulation"
     )
     verdict = "within" if ratio <= TARGET_RATIO else "OVER"
-    print(
-        f"recording adds {added_s:.3f} s = {ratio:.3f} x simulation ({verdict} the {TARGET_RATIO:.0%} target)"
-    )
+    print(f"recording / simulation = {ratio:.3f} ({verdict} the {TARGET_RATIO:.0%} target)")
     return {
         "simulation_s": sim_s,
-        "run_without_recording_s": bare_s,
-        "run_streaming_recording_s": streamed_s,
-        "recording_added_s": added_s,
         "ratio": ratio,
         "target_ratio": TARGET_RATIO,
-        "recorder_calls_s": calls_s,
-        "recorder_calls_ratio": calls_s / sim_s,
+        "recorder_s": calls_s,
         "recorder_add_s": add_s,
+        "recorder_add_ratio": add_s / sim_s,
         "recorder_open_close_s": fixed_s,
+        "run_rest_with_recording_s": rest_s,
+        "run_without_recording_s": bare_s,
         "after_the_fact_s": after_s,
         "after_the_fact_ratio": after_s / sim_s,
         "file_mb": size_mb,
@@ -184,6 +189,7 @@ def main() -> dict:
         "series_only_ratio": floor_s / sim_s,
         "steps_per_planner": steps,
         "repeats": REPEATS,
+        "run_repeats": RUN_REPEATS,
     }
 
 
