@@ -10,9 +10,19 @@ from pathlib import Path
 RERUN_CLI = Path(sys.executable).with_name("rerun")
 
 
-def verify_rrd(path: Path) -> None:
-    """`rerun rrd verify` accepts the file (analytics stay off: CI is set)."""
-    out = subprocess.run([str(RERUN_CLI), "rrd", "verify", str(path)], capture_output=True, text=True,
-                         env={**os.environ, "CI": "1"}, check=False, timeout=120)  # fmt: skip
+def _rrd(command: str, path: Path, *options: str) -> str:
+    """Output (stdout and stderr) of `rerun rrd COMMAND PATH`, which must succeed (analytics off: CI set)."""
+    out = subprocess.run([str(RERUN_CLI), "rrd", command, *options, str(path)], capture_output=True,
+                         text=True, env={**os.environ, "CI": "1"}, check=False, timeout=120)  # fmt: skip
     assert out.returncode == 0, out.stderr
-    assert "without error" in (out.stdout + out.stderr)
+    return out.stdout + out.stderr
+
+
+def verify_rrd(path: Path) -> None:
+    """`rerun rrd verify` accepts the file."""
+    assert "without error" in _rrd("verify", path)
+
+
+def rrd_summary(path: Path) -> str:
+    """`rerun rrd print -v`: the file's stores, chunks and commands, one line each."""
+    return _rrd("print", path, "-v")

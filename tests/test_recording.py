@@ -11,7 +11,7 @@ import numpy as np
 import pyarrow as pa
 import pytest
 import rerun as rr
-from _rrd import verify_rrd
+from _rrd import rrd_summary, verify_rrd
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rerun.chunk import RrdReader
@@ -613,6 +613,8 @@ def test_documents_blueprint_and_reference_frames(written, run) -> None:
     path, data = written
     log, _ = run
     assert RrdReader(path).blueprints(), "a default blueprint is stored with the recording"
+    # Activated on opening, not only the default: the viewer would keep another run's layout.
+    assert "make_active: true, make_default: true" in rrd_summary(path)
     _, text = _column(data["/metrics"], "TextDocument:text")
     _, media = _column(data["/metrics"], "TextDocument:media_type")
     assert text[0] == ["| a | b |\n|---|---|\n| 1 | 2 |"] and media[0] == ["text/markdown"]

@@ -219,8 +219,10 @@ class Recording:
             if self._span is not None:
                 log_limits(rec, self._robot.limits, self._span)
             rec.log("/metrics", _markdown(table_markdown or "_no metrics table_"), static=True)
+            # Active, not only default: the viewer keeps the last active layout per application
+            # and would show another run's planners (other entity paths) in this one's views.
             layout = build_blueprint(self._robot, self._results)
-            rec.send_blueprint(layout, make_active=False, make_default=True)
+            rec.send_blueprint(layout, make_active=True, make_default=True)
             rec.flush()
             rec.disconnect()  # closes the file sink, writing the footer
             self._rec = None
