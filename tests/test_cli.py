@@ -208,3 +208,31 @@ def test_a_recording_that_fails_costs_the_recording_only(tmp_path: Path, monkeyp
         f"trajsim: error: {rrd}: recording failed, not written: RuntimeError: encoder exploded"
     ]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json", "s.toml"]
+
+
+CARTESIAN = ROOT / "scenarios" / "cartesian_square.toml"
+GOAL_CHANGE = """
+[[disturbances]]
+kind = "goal_change"
+start = 3.0
+goal = [0.35, 0.05, 0.55, 0.0, 0.9239556994702722, -0.38249949727600985, 0.0]
+planner = "cartesian_dmp"
+"""
+
+
+@pytest.mark.parametrize(
+    ("edit", "field", "message"),
+    [
+        (lambda t: t.replace("basis = 50", "basis = 50\nphase_stop = true"), "planners[3].phase_stop",
+         "unknown key"),
+        (lambda t: t + GOAL_CHANGE, "disturbances[0].planner", "its IK runs before the simulation"),
+    ],
+    ids=["phase_stop", "goal_change"],
+)
+def test_cartesian_dmp_refuses_what_offline_ik_cannot_do(tmp_path: Path, capsys, edit, field, message):
+    # Its IK runs before the simulation: the DMP never sees the measured pose, so neither phase
+    # stopping nor a goal change could act; both are refused, not silently ignored.
+    path = write(tmp_path, edit(CARTESIAN.read_text()))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f": {field}: " in err and message in err, err

@@ -202,7 +202,14 @@ class CartesianDMP:
                           lerp(ref.acceleration), lerp(ref.angular_acceleration))  # fmt: skip
 
 
-@register("cartesian_dmp", space="cartesian", options=(*DMP_OPTIONS, "demo_from"), online=True,
+# What a scenario may set. Phase stopping (and goal changes) need the measured pose while the arm
+# moves, but a scenario's Cartesian reference goes through the IK before the simulation starts: the
+# DMP would never see feedback, so `phase_stop*` are refused there rather than silently ignored.
+# `CartesianDMP.fit` and `step(feedback=...)` still offer them to callers that close the loop.
+SCENARIO_OPTIONS = (*(o for o in DMP_OPTIONS if not o.startswith("phase_stop")), "demo_from")
+
+
+@register("cartesian_dmp", space="cartesian", options=SCENARIO_OPTIONS, online=True,
           summary="Cartesian DMP: 3 position DMPs + unit-quaternion DMP on one phase")  # fmt: skip
 def cartesian_dmp(task: CartesianTask, limits: JointLimits, **options: Any) -> CartesianDMP:
     """Factory: a `CartesianDMP` fitted to `task.demo_times`, `task.demo_poses`."""
