@@ -225,7 +225,7 @@ planner = "cartesian_dmp"
     [
         (lambda t: t.replace("basis = 50", "basis = 50\nphase_stop = true"), "planners[3].phase_stop",
          "unknown key"),
-        (lambda t: t + GOAL_CHANGE, "disturbances[0].planner", "its IK runs before the simulation"),
+        (lambda t: t + GOAL_CHANGE, "disturbances[0].kind", "before the simulation: none can take it"),
     ],
     ids=["phase_stop", "goal_change"],
 )

@@ -38,3 +38,65 @@ def test_documented_space_options_and_times_match_the_registry(spec: registry.Pl
     assert row["space"] == spec.space
     assert row["options"] == set(spec.options), f"docs {sorted(row['options'])}, code {sorted(spec.options)}"
     assert row["needs_times"] == spec.needs_times
+
+
+QUICKSTART = DOC.parent.parent / "scenarios" / "quickstart.toml"
+KEY = re.compile(r"^\| `\[{0,2}([a-z_]+)\]{0,2}` \|")
+
+
+def documented_keys(heading: str) -> set[str]:
+    """First-column keys of the table under `## {heading}` (table names without their brackets)."""
+    text = DOC.read_text(encoding="utf-8")
+    section = text.split(f"\n## {heading}", 1)[1].split("\n## ", 1)[0]
+    return {m[1] for line in section.splitlines() if (m := KEY.match(line))}
+
+
+def known_keys(tmp_path: Path, edit) -> set[str]:
+    """The keys the loader names when `edit` puts an unknown key in the quickstart scenario."""
+    from trajsim.errors import ScenarioError
+    from trajsim.scenario import load_scenario
+
+    path = tmp_path / "s.toml"
+    path.write_text(edit(QUICKSTART.read_text(encoding="utf-8")), encoding="utf-8")
+    with pytest.raises(ScenarioError, match="unknown key; known: ") as err:
+        load_scenario(path)
+    return set(str(err.value).split("; known: ", 1)[1].split(", "))
+
+
+@pytest.mark.parametrize(
+    ("heading", "edit"),
+    [
+        ("Top level", lambda t: "zzz_unknown = 1\n" + t),
+        ("`[robot]`", lambda t: t.replace("[robot]\n", "[robot]\nzzz_unknown = 1\n")),
+        ("`[sim]`", lambda t: t.replace("[sim]\n", "[sim]\nzzz_unknown = 1\n")),
+        ("`[controller]`", lambda t: t.replace("[controller]\n", "[controller]\nzzz_unknown = 1\n")),
+        ("`[task]`", lambda t: t.replace("[task]\n", "[task]\nzzz_unknown = 1\n")),
+        ("`[ik]`", lambda t: t.replace("[robot]\n", "[ik]\nzzz_unknown = 1\n\n[robot]\n")),
+    ],
+    ids=["top", "robot", "sim", "controller", "task", "ik"],
+)
+def test_documented_keys_are_the_keys_the_loader_accepts(tmp_path: Path, heading: str, edit) -> None:
+    assert documented_keys(heading) == known_keys(tmp_path, edit)
+
+
+def test_documented_common_planner_keys_are_the_loaders(tmp_path: Path) -> None:
+    first = registry.get("cubic")  # quickstart's first planner
+    known = known_keys(tmp_path, lambda t: t.replace("[[planners]]\n", "[[planners]]\nzzz_unknown = 1\n", 1))
+    common = documented_keys("`[[planners]]`") - set(documented())  # the kinds table shares the section
+    assert common == known - set(first.options)
+
+
+def test_documented_disturbances_are_the_loaders() -> None:
+    from trajsim.scenario import DISTURBANCES
+
+    text = DOC.read_text(encoding="utf-8")
+    section = text.split("\n## `[[disturbances]]`", 1)[1].split("\n## ", 1)[0]
+    rows = {}
+    for line in section.splitlines():
+        if m := re.match(r"^\| `([a-z_]+)` \| (.*?) \| [^|]* \|$", line):
+            # "`key` (type, required ...), `key` (type, optional ...)": a key is a name before " ("
+            starts = list(re.finditer(r"`([a-z_]+)` \(", m[2]))
+            ends = [k.start() for k in starts[1:]] + [len(m[2])]
+            pairs = zip(starts, ends, strict=True)
+            rows[m[1]] = {k[1]: "required" in m[2][k.end() : end] for k, end in pairs}
+    assert rows == DISTURBANCES

@@ -183,9 +183,6 @@ def _check_goal_changes(scenario: Scenario, planned: dict[str, Planned]) -> None
         field = f"disturbances[{d.index}].planner"
         if label not in {p.name for p in scenario.planners}:
             raise ScenarioError(str(scenario.path), field, f"names no planner of this scenario: {label!r}")
-        if label in planned and planned[label].spec.space == "cartesian":
-            why = "its IK runs before the simulation, so its goal cannot change during the run"
-            raise ScenarioError(str(scenario.path), field, f"{label!r} is a Cartesian planner: {why}")
         if label in planned and not planned[label].online:
             raise ScenarioError(
                 str(scenario.path),

@@ -473,14 +473,16 @@ def check_against_robot(scenario: Scenario, dof: int, lower: np.ndarray, upper: 
                 message = f"needs 1 or {dof} values for this robot, got {n}"
                 raise ScenarioError(path, f"{p.field}.limits.{key}", message)
     task = scenario.task
-    width = dof if task.space == "joint" else 7
     for d in scenario.disturbances:
-        goal = d.params.get("goal")
-        if d.kind == "goal_change" and goal.shape != (width,):
-            unit = "joint values" if task.space == "joint" else "numbers [x, y, z, qw, qx, qy, qz]"
-            raise ScenarioError(
-                path, f"disturbances[{d.index}].goal", f"needs {width} {unit}, got {goal.size}"
-            )
+        if d.kind != "goal_change":
+            continue
+        if task.space != "joint":  # else it would apply to no planner, silently
+            why = "a Cartesian task's planners go through the IK before the simulation: none can take it"
+            raise ScenarioError(path, f"disturbances[{d.index}].kind", why)
+        goal = d.params["goal"]
+        if goal.shape != (dof,):
+            message = f"needs {dof} joint values, got {goal.size}"
+            raise ScenarioError(path, f"disturbances[{d.index}].goal", message)
     if task.space != "joint":
         return
     if task.waypoints.shape[1] != dof:
