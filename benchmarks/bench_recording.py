@@ -1,22 +1,23 @@
 """Cost of a Rerun recording against the simulation it records: Panda, 10 s at 1 kHz, three planners.
 
 The peer is the simulation itself (`trajsim.sim.simulate`, computed torque):
-recording should add at most 10 % of the time spent simulating. Three ways to
-count it, all printed:
+recording should add at most 10 % of the time spent simulating. Two ways to
+count it, both printed:
 
 - streamed (the target's number): what `trajsim run --rrd` spends recording.
   The run is timed as `trajsim run` does it (per planner: simulate, measure
   the reference, then `Recording.add`), and the recording's cost is the time
-  inside the recorder: `add` (grows with the run) plus opening and `close`
-  (the layout, then waiting for the encoder to finish the file: a fixed cost
-  per file). Rerun's encoder thread compresses one planner's series while the
-  next simulates; that it slows the rest of the run by nothing measurable is
-  checked by comparing the rest of a recorded run with a run without one
-  (medians: the difference of two ~0.5 s runs is within their noise).
+  inside the recorder: `add` plus opening and `close` (the layout, then
+  waiting for the encoder to finish the last planner and the file). Rerun's
+  encoder thread compresses one planner's series while the next simulates;
+  whether that slows the rest of the run is checked by comparing the rest of
+  a recorded run with a run without one (medians: the difference of two
+  ~0.5 s runs is within their noise).
 - after the fact: `write_recording` of three finished results, nothing to hide
   behind (a recording written from saved results).
 
-A last number is the floor Rerun itself sets: a file holding only the 1 kHz
+A longer run (`LONG_S`) shows how the ratio moves with run length. A last
+number is the floor Rerun itself sets: a file holding only the 1 kHz
 float64 joint series (the bulk of the bytes), each sent once as a (T, dof)
 column, with nothing computed, no geometry and no blueprint. Every time is
 the best of `REPEATS` runs, since the machine is shared and a single run
@@ -47,7 +48,8 @@ from trajsim.task import JointTask
 from trajsim.trajectory import Trajectory
 
 DURATION_S = 10.0
-MOVE_S = 9.0
+LONG_S = 40.0  # a second, longer run: how the ratio moves with run length
+SETTLE_S = 1.0
 TARGET_RATIO = 0.10
 REPEATS = 5
 RUN_REPEATS = 9  # whole runs, compared by their medians
@@ -70,9 +72,35 @@ def _series_only(path: Path, results: list[PlannerResult]) -> None:
     rec.disconnect()
 
 
-def _measured(robot: Robot, name: str, trajectory: Trajectory) -> PlannerResult:
+def _planners(robot: Robot, duration_s: float) -> list[tuple[str, Trajectory]]:
+    """Cubic, quintic and septic moves of `duration_s - SETTLE_S` seconds on the Panda."""
+    goal = robot.home + np.array([0.8, 0.5, 0.4, 0.5, 0.3, 0.3, -0.5])
+    task = JointTask(np.vstack([robot.home, goal]), times=np.array([0.0, duration_s - SETTLE_S]))
+    unlimited = JointLimits.unlimited(robot.dof)
+    return [(name, make(task, unlimited)) for name, make in (("cubic", cubic), ("quintic", quintic),
+                                                             ("septic", septic))]  # fmt: skip
+
+
+def _simulation_s(
+    robot: Robot, planners: list[tuple[str, Trajectory]], duration_s: float, repeats: int
+) -> float:
+    """Sum over the planners of the best simulation time of `repeats`."""
+    total = 0.0
+    for _, trajectory in planners:
+        best = np.inf
+        for _ in range(repeats):
+            t0 = perf_counter()
+            simulate(robot, trajectory, CONTROLLER, duration_s=duration_s)
+            best = min(best, perf_counter() - t0)
+        total += best
+    return total
+
+
+def _measured(
+    robot: Robot, name: str, trajectory: Trajectory, duration_s: float = DURATION_S
+) -> PlannerResult:
     """Simulate and measure one planner as `trajsim run` hands it to the recorder."""
-    log = simulate(robot, trajectory, CONTROLLER, duration_s=DURATION_S)
+    log = simulate(robot, trajectory, CONTROLLER, duration_s=duration_s)
     reference = trajectory.sample(np.minimum(log.t, trajectory.duration))
     tau_ref, ee_ref = reference_dynamics(robot, reference.q, reference.qd, reference.qdd)
     return PlannerResult(name, name, "ok", reference=reference, log=log,
@@ -80,7 +108,7 @@ def _measured(robot: Robot, name: str, trajectory: Trajectory) -> PlannerResult:
 
 
 def _run(
-    robot: Robot, planners: list[tuple[str, Trajectory]], path: Path | None
+    robot: Robot, planners: list[tuple[str, Trajectory]], path: Path | None, duration_s: float = DURATION_S
 ) -> tuple[float, float, float]:
     """(wall time of a whole run, time inside `Recording.add`, inside opening and `close`).
 
@@ -90,7 +118,7 @@ def _run(
     recording = Recording(path, scenario_name="bench", robot=robot) if path is not None else None
     fixed_s, add_s = perf_counter() - start, 0.0
     for name, trajectory in planners:
-        result = _measured(robot, name, trajectory)
+        result = _measured(robot, name, trajectory, duration_s)
         if recording is not None:
             t0 = perf_counter()
             recording.add(result)
@@ -116,19 +144,8 @@ def main() -> dict:
     """Simulate three planners, record them, and compare the recording time with the simulation time."""
     os.environ.setdefault("CI", "1")  # keeps Rerun's analytics pipeline off
     robot = load_robot("panda")
-    goal = robot.home + np.array([0.8, 0.5, 0.4, 0.5, 0.3, 0.3, -0.5])
-    task = JointTask(np.vstack([robot.home, goal]), times=np.array([0.0, MOVE_S]))
-    unlimited = JointLimits.unlimited(robot.dof)
-    planners = [(name, make(task, unlimited)) for name, make in (("cubic", cubic), ("quintic", quintic),
-                                                                  ("septic", septic))]  # fmt: skip
-    sim_s = 0.0
-    for _, trajectory in planners:
-        best = np.inf
-        for _ in range(REPEATS):
-            t0 = perf_counter()
-            simulate(robot, trajectory, CONTROLLER, duration_s=DURATION_S)
-            best = min(best, perf_counter() - t0)
-        sim_s += best
+    planners = _planners(robot, DURATION_S)
+    sim_s = _simulation_s(robot, planners, DURATION_S, REPEATS)
     with tempfile.TemporaryDirectory() as tmp:
         bare, rest, adds, fixed = [], [], [], []
         for k in range(RUN_REPEATS):  # interleaved, so both see the same neighbours
@@ -148,6 +165,11 @@ def main() -> dict:
         floors = [Path(tmp) / f"floor{k}.rrd" for k in range(REPEATS)]
         floor_s = _best_s(lambda p: _series_only(p, results), floors)
         floor_mb = floors[0].stat().st_size / 1e6
+        long_planners = _planners(robot, LONG_S)
+        long_sim_s = _simulation_s(robot, long_planners, LONG_S, 2)
+        long_s = min(
+            sum(_run(robot, long_planners, Path(tmp) / f"long{k}.rrd", LONG_S)[1:]) for k in range(3)
+        )
     ratio = calls_s / sim_s
     bare_s, rest_s = float(np.median(bare)), float(np.median(rest))
     steps = results[0].log.steps if results[0].log is not None else 0
@@ -169,6 +191,10 @@ def main() -> dict:
         f"floor:      {floor_s:.3f} s, {floor_mb:.1f} MB: the joint series alone, "
         f"{floor_s / sim_s:.3f} x simulation"
     )
+    print(
+        f"longer run: {LONG_S:.0f} s simulated in {long_sim_s:.3f} s, {long_s:.3f} s inside the recorder "
+        f"= {long_s / long_sim_s:.3f} x simulation"
+    )
     verdict = "within" if ratio <= TARGET_RATIO else "OVER"
     print(f"recording / simulation = {ratio:.3f} ({verdict} the {TARGET_RATIO:.0%} target)")
     return {
@@ -188,6 +214,10 @@ def main() -> dict:
         "series_only_mb": floor_mb,
         "series_only_ratio": floor_s / sim_s,
         "steps_per_planner": steps,
+        "long_run_s": LONG_S,
+        "long_run_simulation_s": long_sim_s,
+        "long_run_recorder_s": long_s,
+        "long_run_ratio": long_s / long_sim_s,
         "repeats": REPEATS,
         "run_repeats": RUN_REPEATS,
     }
