@@ -193,21 +193,22 @@ def test_interrupted_run_records_the_finished_planners(tmp_path: Path, monkeypat
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json", "r.rrd", "s.toml"]
 
 
-def test_a_recording_that_fails_costs_the_recording_only(tmp_path: Path, monkeypatch, capsys) -> None:
+@pytest.mark.parametrize("step", ["add", "close"])
+def test_a_failing_recording_costs_the_recording_only(tmp_path: Path, monkeypatch, capsys, step: str) -> None:
     import trajsim.recording
 
-    def broken(self, result) -> None:
-        raise RuntimeError("encoder exploded")
+    def broken(self, *args) -> None:
+        raise OSError("No space left on device")
 
-    monkeypatch.setattr(trajsim.recording.Recording, "add", broken)
+    monkeypatch.setattr(trajsim.recording.Recording, step, broken)
     rrd, out = tmp_path / "r.rrd", tmp_path / "r.json"
     assert main(["run", str(write(tmp_path, SCENARIO)), "--rrd", str(rrd), "--json", str(out)]) == 1
     assert set(json.loads(out.read_text())["planners"]) == {"quintic", "cubic"}  # both still ran
     err = capsys.readouterr().err
     assert [line for line in err.splitlines() if "error" in line] == [
-        f"trajsim: error: {rrd}: recording failed, not written: RuntimeError: encoder exploded"
+        f"trajsim: error: {rrd}: recording failed, not written: OSError: No space left on device"
     ]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json", "s.toml"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json", "s.toml"]  # no .rrd, no temporary
 
 
 CARTESIAN = ROOT / "scenarios" / "cartesian_square.toml"

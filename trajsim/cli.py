@@ -45,6 +45,17 @@ def _open_recording(args: argparse.Namespace, scenario, robot, labels: list[str]
         raise ScenarioError(args.rrd, "--rrd", str(exc)) from None
 
 
+def _recorded(recording, path: str, step, *args) -> bool:
+    """`step(*args)`, one recording step; an error costs the recording only: one line, the file dropped."""
+    try:
+        step(*args)
+        return True
+    except Exception as exc:  # a bug (or a full disk) in recording must not cost the run's results
+        _err(f"{path}: recording failed, not written: {type(exc).__name__}: {exc}")
+        recording.discard()
+        return False
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from trajsim.report import format_markdown, format_table, to_json, write_json
     from trajsim.results import ScenarioResult
@@ -62,13 +73,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         try:
             for _, result in iter_scenario(scenario, only=args.planner or None, robot=robot):
                 results[result.label] = result
-                if recording is not None:
-                    try:
-                        recording.add(result)  # now: Rerun encodes it while the next planner runs
-                    except Exception as exc:  # a bug in recording must not cost the run's results
-                        _err(f"{args.rrd}: recording failed, not written: {type(exc).__name__}: {exc}")
-                        recording.discard()
-                        recording, recording_failed = None, True
+                # Logged now: Rerun encodes it while the next planner runs.
+                if recording is not None and not _recorded(recording, args.rrd, recording.add, result):
+                    recording, recording_failed = None, True
                 if not args.quiet:
                     log = result.log
                     took = f" in {log.wall_time_s:.2f} s" if log is not None else ""
@@ -81,7 +88,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if args.json:
             write_json(args.json, to_json(outcome))
         if recording is not None and results:
-            recording.close(format_markdown(outcome))
+            recording_failed = not _recorded(recording, args.rrd, recording.close, format_markdown(outcome))
     if not args.quiet:
         print(format_table(outcome))
         for path in (args.json, args.rrd if results and not recording_failed else None):
