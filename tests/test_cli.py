@@ -237,3 +237,13 @@ def test_cartesian_dmp_refuses_what_offline_ik_cannot_do(tmp_path: Path, capsys,
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and f": {field}: " in err and message in err, err
+
+
+@pytest.mark.parametrize("content", [None, "t,q0\n0,0\n"], ids=["missing", "not a recording"])
+def test_view_refuses_what_is_not_a_recording(tmp_path: Path, capsys, content: str | None) -> None:
+    path = tmp_path / "reference.csv"
+    if content is not None:
+        path.write_text(content)
+    assert main(["view", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.endswith(str(path)), err

@@ -553,8 +553,12 @@ def test_colliding_labels_given_up_front_rejected_before_any_file(robot, tmp_pat
 def test_view(tmp_path, monkeypatch, capsys) -> None:
     with pytest.raises(ValueError, match=r"missing\.rrd"):
         recording.view(tmp_path / "missing.rrd")
+    csv = tmp_path / "r.csv"
+    csv.write_text("t,q0\n0,0\n")
+    with pytest.raises(ValueError, match=r"not a Rerun recording"):
+        recording.view(csv)
     f = tmp_path / "r.rrd"
-    f.write_bytes(b"x")
+    f.write_bytes(b"RRF2 and the rest")
     monkeypatch.setattr(recording.sys, "platform", "linux")
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)

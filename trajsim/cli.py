@@ -207,8 +207,8 @@ def cmd_view(args: argparse.Namespace) -> int:
 
     try:
         return view(args.file)
-    except ValueError as exc:
-        raise ScenarioError(str(args.file), None, str(exc)) from None
+    except ValueError as exc:  # its message names the file
+        raise TrajsimError(str(exc)) from None
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

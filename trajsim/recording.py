@@ -77,6 +77,8 @@ from trajsim.results import Event, PlannerResult
 from trajsim.sim.robot import Robot
 
 APPLICATION_ID = "trajsim"
+RRD_MAGIC = b"RRF"
+"""The first bytes of every `.rrd` file (Rerun's stream header, "RRF" and a format version)."""
 
 
 def _markdown(text: str) -> rr.TextDocument:
@@ -289,6 +291,9 @@ def view(path: str | Path) -> int:
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"`path` is not a recording file: {path}")
+    with path.open("rb") as f:
+        if not f.read(len(RRD_MAGIC)) == RRD_MAGIC:  # checked here: the viewer's own error is a window
+            raise ValueError(f"`path` is not a Rerun recording (an .rrd starts with {RRD_MAGIC!r}): {path}")
     if not has_display():
         print(
             f"no display: copy {path} to a machine with a display and run `rerun {path.name}`, "
