@@ -168,6 +168,17 @@ def test_an_output_in_a_missing_directory_is_refused_up_front(tmp_path: Path, ca
     assert list(tmp_path.iterdir()) == [path]
 
 
+@pytest.mark.parametrize("flag", ["--json", "--rrd", "--out"])
+def test_an_output_that_is_a_directory_is_refused_up_front(tmp_path: Path, capsys, flag: str) -> None:
+    path = write(tmp_path, SCENARIO)
+    target = tmp_path / "existing.csv"
+    target.mkdir()
+    assert main(["plan" if flag == "--out" else "run", str(path), flag, str(target)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{target}: {flag}: is a directory" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["existing.csv", "s.toml"]
+
+
 def _read_entities(path: Path) -> set[str]:
     from rerun.chunk import RrdReader
 

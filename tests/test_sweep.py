@@ -486,3 +486,19 @@ def test_an_unreachable_ray_address_is_refused_quickly(tmp_path, capsys) -> None
     err = capsys.readouterr().err.strip()
     assert err.splitlines() == [err] and f"--ray 127.0.0.1:{port}: no Ray head answers there" in err
     assert not (out / "results.db").exists()  # refused before the sweep's database was created
+
+
+def test_out_that_is_a_file_and_replay_without_a_sweep_are_one_line_errors(tmp_path, capsys) -> None:
+    scenario = _write(tmp_path)
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    assert main(["sweep", str(scenario), "--trials", "1", "--out", str(a_file)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.splitlines() == [err] and f"{a_file}: --out: cannot be created" in err
+    empty = tmp_path / "empty"
+    for out in (empty, tmp_path / "missing"):
+        empty.mkdir(exist_ok=True)
+        assert main(["sweep", str(scenario), "--replay", "0", "--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.splitlines() == [err] and "--replay: no sweep there to replay" in err
+    assert list(empty.iterdir()) == [] and not (tmp_path / "missing").exists()  # nothing created

@@ -26,8 +26,12 @@ def _err(message: str) -> None:
 
 
 def _output_file(flag: str, path: str | None) -> None:
-    """Refuse an output path whose directory is missing now, not after the run has been computed."""
-    if path is not None and not Path(path).parent.is_dir():
+    """Refuse an output path that cannot be written now, not after the run has been computed."""
+    if path is None:
+        return
+    if Path(path).is_dir():
+        raise ScenarioError(path, flag, "is a directory; give a file name")
+    if not Path(path).parent.is_dir():
         raise ScenarioError(path, flag, f"directory does not exist: {Path(path).parent}")
 
 

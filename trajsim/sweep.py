@@ -203,7 +203,10 @@ def run_sweep(
         raise ScenarioError(scenario_path, "--trials", f"must be at least 1, got {trials}")
     seed = scenario.seed if seed is None else seed
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a file in the way, no permission
+        raise ScenarioError(str(out), "--out", f"cannot be created ({exc.strerror})") from None
     db_path = out / "results.db"
     if db_path.exists() and not resume:
         raise ScenarioError(str(db_path), "--out", "already holds a sweep; use --resume or another --out")
@@ -298,6 +301,8 @@ def export_csv(db_path: Path, out: Path) -> Path:
 
 def replay(db_path: Path, trial: int, out: Path) -> Path:
     """Write trial `trial` of a sweep as a scenario file of its own."""
+    if not db_path.is_file():  # checked first: opening it would create an empty database
+        raise ScenarioError(str(db_path), "--replay", "no sweep there to replay (run one with this --out)")
     db = SweepDB(db_path)
     config = db.config()
     db.close()
