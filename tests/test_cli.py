@@ -258,3 +258,16 @@ def test_view_refuses_what_is_not_a_recording(tmp_path: Path, capsys, content: s
     assert main(["view", str(path)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.endswith(str(path)), err
+
+
+@pytest.mark.parametrize("scenario", [QUICKSTART, CARTESIAN], ids=["joint", "cartesian"])
+def test_plan_refuses_a_rate_whose_samples_would_not_fit(tmp_path: Path, capsys, scenario: Path) -> None:
+    assert main(["plan", str(scenario), "--rate", "1e9", "--out", str(tmp_path / "o.csv")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and ": --rate: 1e+09 Hz over " in err and "samples; at most" in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_list_scenarios_in_a_missing_folder_is_an_error(tmp_path: Path, capsys) -> None:
+    assert main(["list", "scenarios", "--dir", str(tmp_path / "nope")]) == 2
+    assert "--dir: is not a directory" in capsys.readouterr().err

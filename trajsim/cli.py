@@ -103,6 +103,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_FAILED if failures or recording_failed else EXIT_OK
 
 
+def _check_sample_count(scenario_path: str, duration_s: float, rate_hz: float) -> None:
+    """Refuse a `--rate` whose samples would exhaust memory (the cap of a simulated run)."""
+    from trajsim.scenario import MAX_SIM_STEPS
+
+    samples = math.floor(duration_s * rate_hz) + 1
+    if samples > MAX_SIM_STEPS:
+        message = f"{rate_hz:g} Hz over {duration_s:g} s is {samples:,} samples; at most {MAX_SIM_STEPS:,}"
+        raise ScenarioError(scenario_path, "--rate", message)
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     from trajsim.plan import plan_all, sample_reference, scenario_robot_spec
     from trajsim.reference_io import write_reference
@@ -120,6 +130,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         return _plan_cartesian(scenario, label, args.rate, out)
     spec = scenario_robot_spec(scenario)
     planned = plan_all(scenario, spec.limits, only=[label])[label]
+    _check_sample_count(str(args.scenario), planned.reference.duration, args.rate)
     sample = sample_reference(planned.reference, args.rate)
     write_reference(out, sample)
     print(
@@ -141,6 +152,7 @@ def _plan_cartesian(scenario, label: str, rate_hz: float, out: Path) -> int:
     robot = load_scenario_robot(scenario)
     site = scenario.task.site or robot.ee_site
     planned = plan_all(scenario, robot.limits, only=[label], site=site)[label]
+    _check_sample_count(str(scenario.path), planned.reference.duration, rate_hz)
     ik = solve_ik(
         robot.model,
         site,
@@ -197,6 +209,8 @@ def cmd_list(args: argparse.Namespace) -> int:
         from trajsim.scenario import load_scenario
 
         folder = Path(args.dir)
+        if not folder.is_dir():
+            raise ScenarioError(str(folder), "--dir", "is not a directory")
         for path in sorted(folder.glob("*.toml")):
             try:
                 s = load_scenario(path)
