@@ -502,3 +502,11 @@ def test_out_that_is_a_file_and_replay_without_a_sweep_are_one_line_errors(tmp_p
         err = capsys.readouterr().err.strip()
         assert err.splitlines() == [err] and "--replay: no sweep there to replay" in err
     assert list(empty.iterdir()) == [] and not (tmp_path / "missing").exists()  # nothing created
+
+
+def test_a_negative_seed_is_a_one_line_error(tmp_path, capsys) -> None:
+    out = tmp_path / "out"
+    assert main(["sweep", str(_write(tmp_path)), "--trials", "1", "--seed", "-1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.splitlines() == [err] and "--seed: must be a whole number >= 0, got -1" in err
+    assert not out.exists()

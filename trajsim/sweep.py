@@ -202,6 +202,8 @@ def run_sweep(
     if trials < 1:
         raise ScenarioError(scenario_path, "--trials", f"must be at least 1, got {trials}")
     seed = scenario.seed if seed is None else seed
+    if seed < 0:  # numpy's SeedSequence takes none
+        raise ScenarioError(scenario_path, "--seed", f"must be a whole number >= 0, got {seed}")
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
