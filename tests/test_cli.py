@@ -4,6 +4,7 @@ deterministic and keeps going when a planner goes wrong."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 import textwrap
@@ -202,6 +203,9 @@ def test_interrupted_run_records_the_finished_planners(tmp_path: Path, monkeypat
     entities = _read_entities(rrd)
     assert "/quintic/joints/position/actual" in entities and not any(e.startswith("/cubic") for e in entities)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json", "r.rrd", "s.toml"]
+    size = f"{rrd.stat().st_size / 1e6:.1f} MB"
+    wrote = rf"wrote {re.escape(str(rrd))} \({size}; recording took \d+\.\d\d s\)"
+    assert len(re.findall(wrote, capsys.readouterr().err)) == 1
 
 
 @pytest.mark.parametrize("step", ["add", "close"])

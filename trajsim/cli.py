@@ -95,9 +95,12 @@ def cmd_run(args: argparse.Namespace) -> int:
             recording_failed = not _recorded(recording, args.rrd, recording.close, format_markdown(outcome))
     if not args.quiet:
         print(format_table(outcome))
-        for path in (args.json, args.rrd if results and not recording_failed else None):
-            if path:
-                print(f"wrote {path}", file=sys.stderr)
+        if args.json:
+            print(f"wrote {args.json}", file=sys.stderr)
+        if recording is not None and results and not recording_failed:
+            size_mb = Path(args.rrd).stat().st_size / 1e6
+            took = f"{size_mb:.1f} MB; recording took {recording.busy_s:.2f} s"
+            print(f"wrote {args.rrd} ({took})", file=sys.stderr)
     if interrupted:
         return EXIT_INTERRUPTED
     return EXIT_FAILED if failures or recording_failed else EXIT_OK

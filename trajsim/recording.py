@@ -56,6 +56,7 @@ import sys
 import uuid
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from time import perf_counter
 from types import TracebackType
 
 import numpy as np
@@ -150,6 +151,10 @@ class Recording:
     Raises:
         ValueError: missing directory, bad `pose_rate_hz`, or labels that
             collide once made path-safe ("a b" and "a_b").
+
+    Attributes:
+        busy_s: wall time spent inside this recording's calls (opening, `add`,
+            `close`) in s: what recording cost the run.
     """
 
     def __init__(
@@ -162,6 +167,7 @@ class Recording:
         labels: Iterable[str] = (),
         pose_rate_hz: float = 100.0,
     ) -> None:
+        start = perf_counter()
         self.path = Path(path)
         if not (np.isfinite(pose_rate_hz) and pose_rate_hz > 0.0):
             raise ValueError(f"`pose_rate_hz` must be positive and finite, got {pose_rate_hz!r}")
@@ -188,6 +194,7 @@ class Recording:
         except BaseException:
             self.discard()
             raise
+        self.busy_s = perf_counter() - start
 
     def _stream(self) -> rr.RecordingStream:
         if self._rec is None:
@@ -196,7 +203,13 @@ class Recording:
 
     def add(self, result: PlannerResult) -> None:
         """Log one planner's result now; its colour is its position in the order added."""
-        rec = self._stream()
+        start = perf_counter()
+        try:
+            self._add(self._stream(), result)
+        finally:
+            self.busy_s += perf_counter() - start
+
+    def _add(self, rec: rr.RecordingStream, result: PlannerResult) -> None:
         root = planner_root(result.label)
         if root in self._roots:
             raise ValueError(
@@ -216,7 +229,7 @@ class Recording:
 
     def close(self, table_markdown: str = "") -> Path:
         """Add the limits, the metrics table and the layout, complete the file, and move it to `path`."""
-        rec = self._stream()
+        rec, start = self._stream(), perf_counter()
         try:
             if self._span is not None:
                 log_limits(rec, self._robot.limits, self._span)
@@ -232,6 +245,8 @@ class Recording:
         except BaseException:
             self.discard()
             raise
+        finally:
+            self.busy_s += perf_counter() - start
         return self.path
 
     def discard(self) -> None:
