@@ -241,3 +241,34 @@ def test_subprocess_answers_without_a_traceback(tmp_path: Path) -> None:
         for path in argv[1:]:
             if path.endswith(".toml"):
                 assert sum(path in line for line in proc.stderr.splitlines()) == 1, proc.stderr
+
+
+DEMO_ROWS = ["t,q0,q1", "0.0,0.0,0.0", "0.05,0.1,0.05", "0.1,0.3,0.2"]
+BAD_DEMOS = {
+    "NaN time": ("\n".join([*DEMO_ROWS[:2], "nan,0.1,0.05", DEMO_ROWS[3]]),
+                 "`t` must be finite: entry 1 is nan"),
+    "time going back": ("\n".join([DEMO_ROWS[0], DEMO_ROWS[2], DEMO_ROWS[1], DEMO_ROWS[3]]),
+                        "must be strictly increasing: entry 1 (0.0) after 0.05"),
+    "header only": (DEMO_ROWS[0], "has a header but no rows"),
+    "empty file": ("", "has a header but no rows"),
+    "text in a cell": ("\n".join([*DEMO_ROWS[:2], "0.05,abc,0.05", DEMO_ROWS[3]]), "not a numeric CSV table"),
+    "ragged row": ("\n".join([*DEMO_ROWS[:2], "0.05,0.1", DEMO_ROWS[3]]), "not a numeric CSV table"),
+    "no t column": ("\n".join(["time,q0,q1", *DEMO_ROWS[1:]]), "needs columns t and q0"),
+}
+
+
+def test_malformed_demonstrations_are_one_short_line(tmp_path: Path) -> None:
+    # Times are checked entry by entry: the error names the first bad one instead of printing a
+    # recording's worth of samples, and numpy's own warnings do not reach stderr.
+    for case, (text, message) in BAD_DEMOS.items():
+        demo = tmp_path / "demo.csv"
+        demo.write_text(text)
+        scenario = tmp_path / "s.toml"
+        scenario.write_text(VALID.replace('times = [0.0, 0.1]', f'times = [0.0, 0.1]\ndemo = "{demo}"')
+                            + '\n[[planners]]\nkind = "dmp"\nname = "dmp"\n')  # fmt: skip
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            assert main(["validate", str(scenario)]) == 2, case
+        line = err.getvalue().strip()
+        assert len(line.splitlines()) == 1 and "task.demo" in line and message in line, (case, line)
+        assert len(line) < 200 + 2 * len(str(tmp_path)), (case, line)  # the two paths and a message

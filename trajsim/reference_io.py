@@ -7,6 +7,7 @@ NPZ files hold one array per column under the same names.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -59,9 +60,13 @@ def read_columns(path: str | Path) -> dict[str, np.ndarray]:
     with path.open(encoding="utf-8") as fh:
         header = fh.readline().strip().split(",")
     try:
-        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    except ValueError as exc:
-        raise ValueError(f"not a numeric CSV table: {exc}") from None
+        with warnings.catch_warnings():  # an empty file is the error below, not a warning on stderr too
+            warnings.simplefilter("ignore", UserWarning)
+            table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except ValueError as exc:  # numpy's advice to pass `usecols` is for its callers, not our users
+        raise ValueError(f"not a numeric CSV table: {str(exc).split('; use `usecols`')[0]}") from None
+    if table.shape[0] == 0:
+        raise ValueError("has a header but no rows")
     if table.shape[1] != len(header):
         raise ValueError(f"header has {len(header)} columns, rows have {table.shape[1]}")
     return {name: table[:, i] for i, name in enumerate(header)}

@@ -83,10 +83,15 @@ def check_times(name: str, times: ArrayLike, *, start_at_zero: bool = False) -> 
     t = np.asarray(times, dtype=float)
     if t.ndim != 1 or t.size < 2:
         raise ValueError(f"`{name}` must be a 1-D array of at least 2 times, got shape {t.shape}")
-    if not np.all(np.isfinite(t)):
-        raise ValueError(f"`{name}` must be finite, got {t.tolist()}")
-    if np.any(np.diff(t) <= 0.0):
-        raise ValueError(f"`{name}` must be strictly increasing, got {t.tolist()}")
+    # The first offending entry, not the whole array: times can be a 10^4-sample recording.
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        raise ValueError(f"`{name}` must be finite: entry {bad[0]} is {float(t[bad[0]])!r}")
+    back = np.flatnonzero(np.diff(t) <= 0.0)
+    if back.size:
+        k = int(back[0])
+        after, before = float(t[k + 1]), float(t[k])
+        raise ValueError(f"`{name}` must be strictly increasing: entry {k + 1} ({after!r}) after {before!r}")
     if start_at_zero and t[0] != 0.0:
         raise ValueError(f"`{name}` must start at 0, got {t[0]}")
     return t
