@@ -257,6 +257,17 @@ BAD_DEMOS = {
 }
 
 
+def test_a_damaged_npz_demonstration_is_one_line(tmp_path: Path, capsys) -> None:
+    demo = tmp_path / "demo.npz"
+    demo.write_bytes(b"PK\x03\x04 not really a zip archive")
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(VALID.replace('times = [0.0, 0.1]', f'times = [0.0, 0.1]\ndemo = "{demo}"')
+                        + '\n[[planners]]\nkind = "dmp"\nname = "dmp"\n')  # fmt: skip
+    assert main(["validate", str(scenario)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "task.demo" in err and "not a readable .npz archive" in err, err
+
+
 def test_malformed_demonstrations_are_one_short_line(tmp_path: Path) -> None:
     # Times are checked entry by entry: the error names the first bad one instead of printing a
     # recording's worth of samples, and numpy's own warnings do not reach stderr.

@@ -510,3 +510,15 @@ def test_a_negative_seed_is_a_one_line_error(tmp_path, capsys) -> None:
     err = capsys.readouterr().err.strip()
     assert err.splitlines() == [err] and "--seed: must be a whole number >= 0, got -1" in err
     assert not out.exists()
+
+
+def test_a_results_db_that_is_not_a_database_is_a_one_line_error(tmp_path, capsys) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "results.db").write_text("not sqlite")
+    scenario = _write(tmp_path)
+    for argv in (["--trials", "1", "--resume"], ["--replay", "0"]):
+        assert main(["sweep", str(scenario), *argv, "--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.splitlines() == [err] and "results.db: --out: is not a sweep database" in err, err
+    assert (out / "results.db").read_text() == "not sqlite"  # left as it was

@@ -8,6 +8,7 @@ NPZ files hold one array per column under the same names.
 from __future__ import annotations
 
 import warnings
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -53,8 +54,11 @@ def read_columns(path: str | Path) -> dict[str, np.ndarray]:
     if not path.is_file():
         raise FileNotFoundError(path)
     if path.suffix == ".npz":
-        with np.load(path, allow_pickle=False) as npz:
-            return {k: np.asarray(npz[k], dtype=float) for k in npz.files}
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                return {k: np.asarray(npz[k], dtype=float) for k in npz.files}
+        except (OSError, zipfile.BadZipFile) as exc:  # not a zip archive, or a damaged one
+            raise ValueError(f"not a readable .npz archive: {exc}") from None
     if path.suffix != ".csv":
         raise ValueError("a demonstration must be a .csv or .npz file")
     with path.open(encoding="utf-8") as fh:

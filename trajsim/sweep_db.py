@@ -16,6 +16,7 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
+from trajsim.errors import ScenarioError
 from trajsim.scenario import METRIC_KEYS, VIOLATION_FIELDS, VIOLATION_KINDS
 
 VIOLATION_COLUMNS = tuple(
@@ -48,13 +49,17 @@ class SweepDB:
         self.path = Path(path)
         self.conn = sqlite3.connect(self.path)
         metric_cols = ", ".join(f'"{c}" REAL' for c in METRIC_COLUMNS)
-        self.conn.executescript(
-            "CREATE TABLE IF NOT EXISTS config (key TEXT PRIMARY KEY, value TEXT NOT NULL);"
-            "CREATE TABLE IF NOT EXISTS trials (trial INTEGER NOT NULL, seed INTEGER NOT NULL, "
-            "planner TEXT NOT NULL, kind TEXT NOT NULL, status TEXT NOT NULL, error TEXT, "
-            f"inputs TEXT NOT NULL, {metric_cols}, PRIMARY KEY (trial, planner));"
-        )
-        self.conn.commit()
+        try:
+            self.conn.executescript(
+                "CREATE TABLE IF NOT EXISTS config (key TEXT PRIMARY KEY, value TEXT NOT NULL);"
+                "CREATE TABLE IF NOT EXISTS trials (trial INTEGER NOT NULL, seed INTEGER NOT NULL, "
+                "planner TEXT NOT NULL, kind TEXT NOT NULL, status TEXT NOT NULL, error TEXT, "
+                f"inputs TEXT NOT NULL, {metric_cols}, PRIMARY KEY (trial, planner));"
+            )
+            self.conn.commit()
+        except sqlite3.DatabaseError as exc:  # another file where results.db should be
+            self.conn.close()
+            raise ScenarioError(str(self.path), "--out", f"is not a sweep database ({exc})") from None
 
     def close(self) -> None:
         self.conn.close()
