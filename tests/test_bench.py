@@ -276,3 +276,23 @@ def test_frames_refuse_glfw_without_a_display(monkeypatch) -> None:
     monkeypatch.setattr(mujoco, "GLContext", FakeGlfwContext)
     monkeypatch.delenv("DISPLAY", raising=False)
     assert bench_figures.frame_strip(Path("unused.png"), None, None) is False
+
+
+@pytest.mark.parametrize(
+    ("content", "why"),
+    [
+        ("{", "Expecting property name"),
+        ("[]", "not a JSON object"),
+        ('{"scenarios": 3}', "not the layout trajsim bench writes"),
+    ],
+    ids=["not JSON", "not an object", "wrong layout"],
+)
+def test_a_malformed_baseline_is_refused_before_any_scenario_runs(first_run, capsys, content, why) -> None:
+    baseline = first_run["tmp"] / "bad_baseline.json"
+    baseline.write_text(content)
+    out = first_run["tmp"] / "never"
+    assert main(["bench", str(first_run["suite"]), "--out", str(out), "--baseline", str(baseline)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.splitlines() == [err] and why in err, err
+    assert "--baseline is not a readable results.json" in err
+    assert not out.exists()

@@ -194,8 +194,11 @@ def run_bench(
             if not isinstance(base, dict):
                 raise ValueError("not a JSON object")
             baseline_failures(base, {}, tolerances)  # a malformed document fails here, not at the end
-        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        except (OSError, ValueError) as exc:  # unreadable, or not JSON
             raise TrajsimError(f"{baseline}: --baseline is not a readable results.json ({exc})") from None
+        except (KeyError, TypeError, AttributeError) as exc:  # JSON, but not what `trajsim bench` writes
+            why = f"not the layout trajsim bench writes: {type(exc).__name__} {exc}"
+            raise TrajsimError(f"{baseline}: --baseline is not a readable results.json ({why})") from None
     jobs = max(1, jobs or os.cpu_count() or 1)
     out = Path(out_dir)
     try:
