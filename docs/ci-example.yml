@@ -10,7 +10,9 @@
 # `trajsim bench` exits 1 when a scenario's [expect] fails or a metric regresses beyond
 # the tolerance (default 10 % relative; `--tolerance tracking_rms_rad=0.2` per metric),
 # and 2 when a scenario file is malformed. Either fails the job; the report is uploaded
-# anyway (`if: always()`), so the failure can be read in summary.md.
+# anyway (`if: always()`), so the failure can be read in summary.md. `--rrd` records each
+# scenario for review (`trajsim view bench-out/<scenario>/<scenario>.rrd`); the recordings,
+# ~150 MB for the shipped suite, are uploaded only when the job fails.
 name: trajsim bench
 
 on:
@@ -45,6 +47,7 @@ jobs:
           .venv/bin/trajsim bench scenarios
           --out bench-out
           --baseline benchmarks/baseline.json
+          --rrd
 
       - name: Show the summary on the run's page
         if: always()
@@ -59,4 +62,12 @@ jobs:
             bench-out/summary.md
             bench-out/results.json
             bench-out/**/*.png
+          if-no-files-found: warn
+
+      - name: Upload the recordings of a failed run
+        if: failure()
+        uses: actions/upload-artifact@v4
+        with:
+          name: trajsim-bench-recordings
+          path: bench-out/**/*.rrd
           if-no-files-found: warn

@@ -197,11 +197,13 @@ def test_a_scenario_that_fails_to_load_does_not_stop_the_others(first_run, capsy
     assert "## broken — bad input" in summary
 
 
-def crash_on_beta(path: str, out_dir: str, figures: bool, keys: dict[str, str]) -> dict[str, Any]:
+def crash_on_beta(
+    path: str, out_dir: str, figures: bool, keys: dict[str, str], recordings: bool
+) -> dict[str, Any]:
     """A bench worker whose process dies on `beta` (as a segfaulting extension would)."""
     if Path(path).stem == "beta":
         os._exit(3)
-    return bench_one(path, out_dir, figures, keys)
+    return bench_one(path, out_dir, figures, keys, recordings)
 
 
 def test_a_crashed_worker_loses_only_its_scenario(first_run, capsys) -> None:
@@ -296,3 +298,64 @@ def test_a_malformed_baseline_is_refused_before_any_scenario_runs(first_run, cap
     assert err.splitlines() == [err] and why in err, err
     assert "--baseline is not a readable results.json" in err
     assert not out.exists()
+
+
+def test_rrd_writes_each_scenarios_recording_and_links_it(first_run, capsys) -> None:
+    from _rrd import verify_rrd
+    from rerun.chunk import RrdReader
+
+    tmp = first_run["tmp"]
+    suite = write_suite(tmp / "recorded", failing=False)
+    out = tmp / "recorded_out"
+    code, _, results, summary = bench([str(suite), "--out", str(out), "--no-figures", "--rrd"], capsys)
+    assert code == 0
+    for stem in ("alpha", "beta", "gamma"):
+        entry = results["scenarios"][stem]
+        assert entry["recording"] == f"{stem}/{stem}.rrd"
+        path = out / entry["recording"]
+        verify_rrd(path)
+        chunks = list(RrdReader(path).stream().to_chunks())
+        # Each planner's joint positions, every simulated sample (0.17 s at 2 ms).
+        steps: dict[str, int] = {}
+        for c in chunks:
+            if c.entity_path.endswith("/joints/position/actual") and not c.is_static:
+                steps[c.entity_path] = steps.get(c.entity_path, 0) + c.num_rows
+        assert steps == {"/quintic/joints/position/actual": 86, "/cubic/joints/position/actual": 86}
+        assert f"- recording: [{stem}/{stem}.rrd]({stem}/{stem}.rrd)" in summary
+        assert sorted(p.name for p in (out / stem).iterdir()) == [f"{stem}.rrd"]  # no temporary left
+    # Without --rrd nothing is recorded.
+    assert "recording" not in first_run["results"]["scenarios"]["alpha"]
+    assert not (first_run["out"] / "alpha").exists()
+
+
+def fail_recording(
+    path: str, out_dir: str, figures: bool, keys: dict[str, str], recordings: bool
+) -> dict[str, Any]:
+    """A bench worker whose recordings fail on their first planner (as on a full disk)."""
+    from trajsim import recording
+
+    def full_disk(self, result) -> None:
+        raise OSError(28, "No space left on device")
+
+    recording.Recording.add = full_disk
+    return bench_one(path, out_dir, figures, keys, recordings)
+
+
+def test_a_failed_recording_costs_the_recording_only_and_fails_the_bench(first_run, capsys) -> None:
+    tmp = first_run["tmp"]
+    suite = write_suite(tmp / "full_disk", failing=False)
+    out = tmp / "full_disk_out"
+    code = run_bench([str(suite / "alpha.toml")], out_dir=str(out), jobs=1, figures=False,
+                     recordings=True, worker=fail_recording)  # fmt: skip
+    err = capsys.readouterr().err
+    results = json.loads((out / "results.json").read_text())
+    entry = results["scenarios"]["alpha"]
+    assert code == 1
+    assert entry["planners"]["quintic"]["status"] == "ok"  # the run's results are kept
+    assert "recording" not in entry
+    assert entry["recording_error"] == "alpha/alpha.rrd: OSError: [Errno 28] No space left on device"
+    assert results["failures"] == [f"alpha: recording failed: {entry['recording_error']}"]
+    assert "[1/1] alpha: 2 ok, recording failed" in err
+    assert "FAILED alpha: recording failed" in err
+    assert list((out / "alpha").iterdir()) == []  # neither the file nor its temporary
+    assert "- recording failed: alpha/alpha.rrd: OSError" in (out / "summary.md").read_text()

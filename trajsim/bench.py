@@ -1,25 +1,32 @@
 """`trajsim bench`: the scenario suite, headless and in parallel, as a regression gate.
 
-Each scenario runs in its own worker process and writes its own plots; the
-parent gathers `results.json` and `summary.md` as scenarios finish, so an
-interrupted or crashed run keeps every finished scenario on disk.
+Each scenario runs in its own worker process and writes its own plots (and,
+with `recordings`, its Rerun recording `<key>/<key>.rrd`); the parent gathers
+`results.json` and `summary.md` as scenarios finish, so an interrupted or
+crashed run keeps every finished scenario on disk.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from trajsim import __version__
 from trajsim.bench_pool import Worker, run_tasks, set_headless_gl
 from trajsim.errors import TrajsimError, one_line
 from trajsim.gates import baseline_failures, parse_tolerances
 from trajsim.report import clean, write_json
+
+if TYPE_CHECKING:  # for hints only: the workers import these where they use them
+    from trajsim.results import PlannerResult, ScenarioResult
+    from trajsim.scenario import Scenario
+    from trajsim.sim.robot import Robot
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -35,30 +42,94 @@ def find_scenarios(paths: Sequence[str]) -> list[Path]:
     return found
 
 
-def bench_one(path: str, out_dir: str, figures: bool, keys: dict[str, str]) -> dict[str, Any]:
-    """Run one scenario in a worker: its JSON entry, Markdown table and figure paths.
+def bench_one(
+    path: str, out_dir: str, figures: bool, keys: dict[str, str], recordings: bool = False
+) -> dict[str, Any]:
+    """Run one scenario in a worker: its JSON entry, Markdown table, figure and recording paths.
 
-    `keys` maps each path to its key in results.json, which names its figure folder.
+    `keys` maps each path to its key in results.json, which names its folder of
+    figures and its recording (`<key>/<key>.rrd`, with `recordings`).
     """
     from trajsim.report import format_markdown, to_json
     from trajsim.run import run_scenario
     from trajsim.scenario import load_scenario
 
     start = time.perf_counter()
+    key = keys.get(path, Path(path).stem)
+    recorded: dict[str, str] = {}
     try:
         scenario = load_scenario(path)
-        robot, result = run_scenario(scenario)
+        if recordings:
+            robot, result, recorded = _run_recorded(scenario, Path(out_dir), key)
+        else:
+            robot, result = run_scenario(scenario)
     except TrajsimError as exc:
         return {"path": path, "error": str(exc), "wall_time_s": time.perf_counter() - start}
     entry = to_json(result)
     entry["markdown"] = format_markdown(result)
     entry["figures"] = []
+    entry.update(recorded)
     if figures:
         from trajsim.bench_figures import scenario_figures
 
-        entry["figures"] = scenario_figures(Path(out_dir), keys.get(path, Path(path).stem), robot, result)
+        entry["figures"] = scenario_figures(Path(out_dir), key, robot, result)
     entry["wall_time_s"] = time.perf_counter() - start
     return entry
+
+
+def _run_recorded(scenario: Scenario, out: Path, key: str) -> tuple[Robot, ScenarioResult, dict[str, str]]:
+    """Run `scenario`, logging each planner to `out/<key>/<key>.rrd` as it finishes (as `trajsim run --rrd`).
+
+    A recording that fails costs the recording only: no file, and the entry's
+    `recording_error` says why (the bench then fails on it); else `recording`
+    holds the file's path relative to `out`.
+    """
+    from trajsim.recording import Recording
+    from trajsim.report import format_markdown
+    from trajsim.run import load_scenario_robot, run_scenario
+
+    robot = load_scenario_robot(scenario)
+    relative = f"{key}/{key}.rrd"
+    (out / key).mkdir(parents=True, exist_ok=True)
+    recording: Recording | None = None
+    error = ""
+
+    def failed(exc: Exception) -> None:
+        nonlocal recording, error
+        error = f"{relative}: {type(exc).__name__}: {exc}"
+        if recording is not None:
+            recording.discard()
+        recording = None
+
+    try:
+        recording = Recording(
+            out / relative,
+            scenario_name=scenario.name,
+            robot=robot,
+            scenario_text=scenario.text,
+            labels=[p.name for p in scenario.planners],
+        )
+    except Exception as exc:  # a bug (or a full disk) in recording must not cost the scenario's results
+        failed(exc)
+
+    def add(_: Robot, result: PlannerResult) -> None:
+        if recording is not None:
+            try:
+                recording.add(result)
+            except Exception as exc:
+                failed(exc)
+
+    # Leaving the block unclosed (the run raised) removes the temporary file.
+    with recording or contextlib.nullcontext():
+        _, result = run_scenario(scenario, on_result=add, robot=robot)
+        if recording is not None and result.planners:
+            try:
+                recording.close(format_markdown(result))
+            except Exception as exc:
+                failed(exc)
+    if error:
+        return robot, result, {"recording_error": error}
+    return robot, result, {"recording": relative} if result.planners else {}
 
 
 def preflight(path: Path) -> str | None:
@@ -109,6 +180,8 @@ def _status(entry: dict[str, Any]) -> str:
     summary = ", ".join(f"{statuses.count(s)} {s}" for s in ("ok", "diverged", "failed") if s in statuses)
     if entry["failed_expectations"]:
         summary += f", {len(entry['failed_expectations'])} expectation(s) failed"
+    if "recording_error" in entry:
+        summary += ", recording failed"
     return f"{summary} in {entry['wall_time_s']:.1f} s"
 
 
@@ -154,6 +227,10 @@ def write_outputs(
         for p in e["planners"].values():
             if p["error"]:
                 lines.append(f"- {p['status']}: {p['error']}")
+        if "recording" in e:
+            lines.append(f"- recording: [{e['recording']}]({e['recording']}) (`trajsim view` it)")
+        if "recording_error" in e:
+            lines.append(f"- recording failed: {e['recording_error']}")
         for fig in e.get("figures", []):
             lines.append(f"![{Path(fig).stem}]({fig})")
         lines.append("")
@@ -172,13 +249,17 @@ def run_bench(
     jobs: int | None = None,
     tolerance: Sequence[str] = (),
     figures: bool = True,
+    recordings: bool = False,
     worker: Worker = bench_one,
 ) -> int:
-    """Run the suite; exit code 0 clean, 1 on a failed gate or crash, 2 on bad input, 130 interrupted.
+    """Run the suite; exit code 0 clean, 1 on a failed gate, crash or recording, 2 on bad input,
+    130 interrupted.
 
     Args:
-        worker: what each worker process runs per scenario, `worker(path, out_dir, figures, key)`;
-            a module-level function. Tests pass one that crashes to check crash handling.
+        recordings: also write each scenario's Rerun recording, `out_dir/<key>/<key>.rrd`.
+        worker: what each worker process runs per scenario,
+            `worker(path, out_dir, figures, keys, recordings)`; a module-level function.
+            Tests pass one that crashes to check crash handling.
     """
     files = find_scenarios(paths)
     if not files:
@@ -235,7 +316,8 @@ def run_bench(
     if runnable:
         set_headless_gl()
         try:
-            run_tasks(runnable, worker, (str(out), figures, keys), jobs, lambda p, e, r: on_done(p, e, r))
+            args = (str(out), figures, keys, recordings)
+            run_tasks(runnable, worker, args, jobs, lambda p, e, r: on_done(p, e, r))
         except KeyboardInterrupt:
             interrupted = True
             print(file=sys.stderr)
@@ -246,6 +328,8 @@ def run_bench(
             failures.append(f"{name}: {e['error']}")
         else:
             failures += [f"{name}: {f}" for f in e["failed_expectations"]]
+            if "recording_error" in e:
+                failures.append(f"{name}: recording failed: {e['recording_error']}")
     failures += [f"{name}: did not finish: {why}" for name, why in sorted(crashed.items())]
     if base is not None:
         failures += baseline_failures(base, {k: clean(v) for k, v in entries.items()}, tolerances)

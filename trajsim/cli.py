@@ -245,6 +245,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
             jobs=args.jobs,
             tolerance=args.tolerance,
             figures=not args.no_figures,
+            recordings=args.rrd,
         )
     except ValueError as exc:
         raise ScenarioError("trajsim bench", "--tolerance", str(exc)) from None
@@ -288,6 +289,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="relative regression tolerance, for all metrics or one (default 0.1)",
     )
     p.add_argument("--no-figures", action="store_true", help="skip PNG plots and frames")
+    p.add_argument(
+        "--rrd", action="store_true", help="also write each scenario's Rerun recording, DIR/<name>/<name>.rrd"
+    )
     p.add_argument("--jobs", type=int, default=None, metavar="N", help="parallel jobs (default: cores)")
     p.set_defaults(func=cmd_bench)
 

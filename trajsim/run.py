@@ -254,10 +254,14 @@ def run_scenario(
     *,
     only: list[str] | None = None,
     on_result: Callable[[Robot, PlannerResult], None] | None = None,
+    robot: Robot | None = None,
 ) -> tuple[Robot, ScenarioResult]:
-    """Run a whole scenario; `on_result` sees each planner's result as it finishes."""
+    """Run a whole scenario; `on_result` sees each planner's result as it finishes.
+
+    `robot` is the scenario's robot when the caller has loaded it already.
+    """
     results: dict[str, PlannerResult] = {}
-    robot = load_scenario_robot(scenario)
+    robot = robot or load_scenario_robot(scenario)
     for _, result in iter_scenario(scenario, only=only, robot=robot):
         results[result.label] = result
         if on_result is not None:
