@@ -16,8 +16,10 @@ count it, both printed:
 - after the fact: `write_recording` of three finished results, nothing to hide
   behind (a recording written from saved results).
 
-A longer run (`LONG_S`) shows how the ratio moves with run length. A last
-number is the floor Rerun itself sets: a file holding only the 1 kHz
+A longer run (`LONG_S`) shows how the ratio moves with run length. Two
+numbers say how much of the recorder's time is Rerun's own: the time inside
+the `RecordingStream` calls of a streamed run (timed by wrapping them), and the
+floor Rerun sets: a file holding only the 1 kHz
 float64 joint series (the bulk of the bytes), each sent once as a (T, dof)
 column, with nothing computed, no geometry and no blueprint. Every time is
 the best of `REPEATS` runs, since the machine is shared and a single run
@@ -26,9 +28,10 @@ measures the neighbours as much as the code.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from time import perf_counter
 
@@ -70,6 +73,44 @@ def _series_only(path: Path, results: list[PlannerResult]) -> None:
             rec.send_columns(f"/{r.label}/{k}", index, scalars_column(values))
     rec.flush()
     rec.disconnect()
+
+
+_STREAM_CALLS = ("__init__", "save", "send_recording_name", "log", "send_columns", "send_blueprint", "flush",
+                 "disconnect")  # fmt: skip
+
+
+@contextlib.contextmanager
+def _inside_rerun() -> Iterator[list[float]]:
+    """Time spent inside `rr.RecordingStream`'s methods (outermost calls only) while the block runs, in s.
+
+    Wrapping the methods, rather than profiling, keeps the run at full speed;
+    archetype constructors (`rr.SeriesLines(...)`) are not counted, so this is
+    a lower bound on Rerun's share.
+    """
+    spent, depth = [0.0], [0]
+    originals = {name: getattr(rr.RecordingStream, name) for name in _STREAM_CALLS}
+
+    def timed(method: Callable) -> Callable:
+        def call(self, *args, **kwargs):
+            if depth[0]:
+                return method(self, *args, **kwargs)
+            depth[0] += 1
+            start = perf_counter()
+            try:
+                return method(self, *args, **kwargs)
+            finally:
+                spent[0] += perf_counter() - start
+                depth[0] -= 1
+
+        return call
+
+    for name, method in originals.items():
+        setattr(rr.RecordingStream, name, timed(method))
+    try:
+        yield spent
+    finally:
+        for name, method in originals.items():
+            setattr(rr.RecordingStream, name, method)
 
 
 def _planners(robot: Robot, duration_s: float) -> list[tuple[str, Trajectory]]:
@@ -155,6 +196,13 @@ def main() -> dict:
             adds.append(add)
             fixed.append(open_close)
         add_s, fixed_s = min(adds), min(fixed)
+        inside, shares = [], []
+        for k in range(REPEATS):
+            with _inside_rerun() as spent:
+                recorder_s = sum(_run(robot, planners, Path(tmp) / f"inside{k}.rrd")[1:])
+            inside.append(spent[0])
+            shares.append(spent[0] / recorder_s)
+        inside_s, share = min(inside), float(np.median(shares))
         calls_s = add_s + fixed_s
         results = [_measured(robot, name, trajectory) for name, trajectory in planners]
         paths = [Path(tmp) / f"bench{k}.rrd" for k in range(REPEATS)]
@@ -185,6 +233,10 @@ def main() -> dict:
         f"(medians of {RUN_REPEATS}): the encoder's work {hidden}"
     )
     print(
+        f"            inside Rerun's RecordingStream calls: {inside_s:.3f} s = {inside_s / sim_s:.3f} x "
+        f"simulation (best of {REPEATS}), {share:.0%} of the recorder's time (median)"
+    )
+    print(
         f"after:      {after_s:.3f} s write_recording of finished results, {after_s / sim_s:.3f} x simulation"
     )
     print(
@@ -205,6 +257,9 @@ def main() -> dict:
         "recorder_add_s": add_s,
         "recorder_add_ratio": add_s / sim_s,
         "recorder_open_close_s": fixed_s,
+        "inside_rerun_s": inside_s,
+        "inside_rerun_ratio": inside_s / sim_s,
+        "inside_rerun_share": share,
         "run_rest_with_recording_s": rest_s,
         "run_without_recording_s": bare_s,
         "after_the_fact_s": after_s,
