@@ -208,6 +208,24 @@ def test_interrupted_run_records_the_finished_planners(tmp_path: Path, monkeypat
     assert len(re.findall(wrote, capsys.readouterr().err)) == 1
 
 
+def test_interrupted_before_any_planner_finished(tmp_path: Path, monkeypatch, capsys) -> None:
+    import trajsim.run
+
+    def interrupt(*args, **kwargs):
+        raise KeyboardInterrupt
+        yield
+
+    monkeypatch.setattr(trajsim.run, "iter_scenario", interrupt)
+    rrd, out = tmp_path / "r.rrd", tmp_path / "r.json"
+    assert main(["run", str(write(tmp_path, SCENARIO)), "--rrd", str(rrd), "--json", str(out)]) == 130
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err
+    assert "writing the 0 finished planner(s)" in captured.err
+    assert "no planner finished" in captured.out
+    assert json.loads(out.read_text())["planners"] == {}  # the JSON still says what ran: nothing
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json", "s.toml"]  # no recording of nothing
+
+
 @pytest.mark.parametrize("step", ["add", "close"])
 def test_a_failing_recording_costs_the_recording_only(tmp_path: Path, monkeypatch, capsys, step: str) -> None:
     import trajsim.recording

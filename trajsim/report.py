@@ -124,6 +124,8 @@ def _used(result: ScenarioResult) -> list[Column]:
 
 def format_table(result: ScenarioResult) -> str:
     """The comparison table for a terminal: one row per planner."""
+    if not result.planners:  # interrupted before the first planner finished
+        return f"{result.scenario} — robot {result.robot}\n  no planner finished"
     columns = _used(result)
     labels, texts, _ = _cells(result, columns)
     headers = ["planner", "status", *(c.header for c in columns)]
@@ -148,6 +150,8 @@ def format_table(result: ScenarioResult) -> str:
 
 def format_markdown(result: ScenarioResult) -> str:
     """The comparison table in Markdown, the best value of each column in bold."""
+    if not result.planners:
+        return "_no planner finished_"
     columns = _used(result)
     labels, texts, values = _cells(result, columns)
     for j, col in enumerate(columns):
