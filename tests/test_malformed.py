@@ -20,6 +20,7 @@ from datetime import date, datetime, time
 from pathlib import Path
 from typing import Any
 
+import pytest
 from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
@@ -215,6 +216,61 @@ def test_the_unmutated_scenario_is_valid(tmp_path: Path) -> None:
     path = tmp_path / "s.toml"
     path.write_text(VALID)
     assert answer(["validate", str(path)]) == (0, [])
+
+
+CARTESIAN = """
+name = "cartesian base"
+[robot]
+model = "planar2"
+[task]
+space = "cartesian"
+site = "{site}"
+waypoints = [[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], [0.0, 0.01, 0.0, 1.0, 0.0, 0.0, 0.0]]
+times = [0.0, 0.1]
+[[planners]]
+kind = "cartesian_linear"
+"""
+GOAL_CHANGE = """
+name = "goal change base"
+[robot]
+model = "planar2"
+[task]
+waypoints = [[0.0, 0.0], [0.3, 0.2]]
+times = [0.0, 0.1]
+[[planners]]
+kind = "dmp"
+[[disturbances]]
+kind = "goal_change"
+start = 0.05
+goal = {goal}
+"""
+NAMES_ONLY_THE_MODEL_KNOWS = {
+    "push body": (VALID.replace('body = "link2"', 'body = "link_2"'),
+                  "disturbances[0].body: 'link_2' is not a body of planar2; it has world, "),
+    "payload body": (VALID.replace('kind = "push"', 'kind = "payload"\nmass = 1.0').replace(
+                     'force = [0.0, 1.0, 0.0]\nstart = 0.05\nduration = 0.01\n', "").replace(
+                     'body = "link2"', 'body = "tool"'),
+                     "disturbances[0].body: 'tool' is not a body of planar2"),
+    "task site": (CARTESIAN.format(site="eee"), "task.site: 'eee' is not a site of planar2; it has "),
+    "goal outside the range": (GOAL_CHANGE.format(goal="[30.0, 0.0]"),
+                               "disturbances[0].goal: joint 0 = 30.0 is outside its limits"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", NAMES_ONLY_THE_MODEL_KNOWS)
+def test_what_only_the_robot_can_check_is_bad_input_before_any_run(tmp_path: Path, case: str) -> None:
+    """A body, site or goal the robot does not have: validate, run and bench all refuse it (exit 2)."""
+    text, message = NAMES_ONLY_THE_MODEL_KNOWS[case]
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    for verb, argv in (
+        ("validate", ["validate", str(path)]),
+        ("run", ["run", str(path), "--quiet"]),
+        ("bench", ["bench", str(path), "--out", str(tmp_path / "out"), "--no-figures", "--jobs", "1"]),
+    ):
+        code, lines = answer(argv)
+        check_one_line(code, lines, path, verb)
+        assert any(message in line for line in lines), (verb, lines)
 
 
 def test_subprocess_answers_without_a_traceback(tmp_path: Path) -> None:

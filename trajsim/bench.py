@@ -138,11 +138,11 @@ def preflight(path: Path) -> str | None:
     Loading, the robot checks and planning are cheap next to simulating, so a malformed
     file is reported at once, in the words `validate` uses, and costs no worker process.
     """
-    from trajsim.plan import validate_scenario
+    from trajsim.run import check_scenario
     from trajsim.scenario import load_scenario
 
     try:
-        validate_scenario(load_scenario(path))
+        check_scenario(load_scenario(path))
     except TrajsimError as exc:
         return str(exc)
     return None

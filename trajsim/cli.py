@@ -179,14 +179,14 @@ def _plan_cartesian(scenario, label: str, rate_hz: float, out: Path) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from trajsim.plan import validate_scenario
+    from trajsim.run import check_scenario
     from trajsim.scenario import load_scenario
 
     bad = 0
     for path in args.scenarios:
         try:
             scenario = load_scenario(path)
-            validate_scenario(scenario)
+            check_scenario(scenario)
             print(f"ok  {path}: {scenario.name} ({len(scenario.planners)} planners)")
         except TrajsimError as exc:
             _err(str(exc))

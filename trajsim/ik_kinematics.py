@@ -79,7 +79,8 @@ class SiteKinematics:
         self.data = mujoco.MjData(model)
         self.site_id = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site))
         if self.site_id < 0:
-            raise ValueError(f"`site` {site!r} is not a site of the model")
+            sites = ", ".join(model.site(i).name for i in range(model.nsite) if model.site(i).name)
+            raise ValueError(f"`site` {site!r} is not a site of the model; it has {sites or 'none'}")
         self.qpos_adr = np.asarray(qpos_adr, dtype=np.intp)
         self.dof_adr = np.asarray(dof_adr, dtype=np.intp)
         dof = self.dof_adr.size

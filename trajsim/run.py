@@ -12,14 +12,16 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from trajsim.errors import ScenarioError
 from trajsim.metrics import compute_metrics
-from trajsim.plan import Planned, plan_all, scenario_robot_spec
+from trajsim.plan import Planned, plan_all, scenario_robot_spec, validate_scenario
 from trajsim.results import Event, PlannerResult, PoseReference, ScenarioResult
 from trajsim.scenario import DisturbanceConfig, Expectation, Scenario
 from trajsim.sim import ControllerConfig, Payload, Push, Robot, load_robot, simulate
+from trajsim.sim.disturbances import body_list
 from trajsim.sim.dynamics import reference_dynamics
 from trajsim.trajectory import OnlineGenerator, PiecewisePolynomial, Sample, Trajectory
 
@@ -27,12 +29,38 @@ _DERIVATIVE_KINDS = ("position", "velocity", "acceleration", "jerk")
 
 
 def load_scenario_robot(scenario: Scenario) -> Robot:
-    """The scenario's robot, with its home override, checked against the task first."""
+    """The scenario's robot, with its home override, checked against the task first and
+    for the bodies and site the scenario names (`check_model_names`)."""
     scenario_robot_spec(scenario)
     try:
-        return load_robot(scenario.robot.model, scenario.base_dir, home=scenario.robot.home)
+        robot = load_robot(scenario.robot.model, scenario.base_dir, home=scenario.robot.home)
     except ValueError as exc:
         raise ScenarioError(str(scenario.path), "robot.model", str(exc)) from None
+    check_model_names(scenario, robot)
+    return robot
+
+
+def check_scenario(scenario: Scenario) -> None:
+    """Every check short of simulating (`trajsim validate`): the robot, planning every planner, and
+    the names in the model, which load MuJoCo only for a scenario that names a site or a body."""
+    validate_scenario(scenario)
+    if scenario.task.site is not None or any("body" in d.params for d in scenario.disturbances):
+        load_scenario_robot(scenario)
+
+
+def check_model_names(scenario: Scenario, robot: Robot) -> None:
+    """Refuse a task site or a disturbance body the robot's model lacks, before any planner runs."""
+    path, model = str(scenario.path), robot.model
+    site = scenario.task.site
+    if site is not None and mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site) < 0:
+        sites = ", ".join(model.site(i).name for i in range(model.nsite) if model.site(i).name)
+        message = f"{site!r} is not a site of {robot.name}; it has {sites or 'none'}"
+        raise ScenarioError(path, "task.site", message)
+    for d in scenario.disturbances:
+        body = d.params.get("body")
+        if body is not None and mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body) < 0:
+            message = f"{body!r} is not a body of {robot.name}; it has {', '.join(body_list(model))}"
+            raise ScenarioError(path, f"disturbances[{d.index}].body", message)
 
 
 class GoalSchedule:

@@ -449,7 +449,7 @@ def _known_metric(metric: tuple[str, ...]) -> bool:
 
 
 def check_against_robot(scenario: Scenario, dof: int, lower: np.ndarray, upper: np.ndarray) -> None:
-    """Check what needs the robot: waypoint length, home and waypoints within the joint range."""
+    """Check what needs the robot: waypoint length; home, waypoints and goal changes in the joint range."""
     path = str(scenario.path)
     home = scenario.robot.home
     if home is not None:
@@ -482,6 +482,11 @@ def check_against_robot(scenario: Scenario, dof: int, lower: np.ndarray, upper: 
         goal = d.params["goal"]
         if goal.shape != (dof,):
             message = f"needs {dof} joint values, got {goal.size}"
+            raise ScenarioError(path, f"disturbances[{d.index}].goal", message)
+        outside = np.flatnonzero((goal < lower) | (goal > upper))
+        if outside.size:  # the arm would be driven into its joint stops
+            j = int(outside[0])
+            message = f"joint {j} = {goal[j]} is outside its limits [{lower[j]}, {upper[j]}]"
             raise ScenarioError(path, f"disturbances[{d.index}].goal", message)
     if task.space != "joint":
         return

@@ -18,10 +18,15 @@ def _vec3(name: str, value: ArrayLike) -> tuple[float, float, float]:
     return (float(arr[0]), float(arr[1]), float(arr[2]))
 
 
+def body_list(model: mujoco.MjModel) -> list[str]:
+    """The model's named bodies, world first."""
+    return [model.body(i).name for i in range(model.nbody) if model.body(i).name]
+
+
 def _body_id(model: mujoco.MjModel, body: str) -> int:
     bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)
     if bid < 0:
-        raise ValueError(f"`body` {body!r} is not a body of model {model.names[:20]!r}...")
+        raise ValueError(f"`body` {body!r} is not a body of the model; it has {', '.join(body_list(model))}")
     return int(bid)
 
 
