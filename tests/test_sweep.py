@@ -458,6 +458,34 @@ def test_scenario_that_cannot_plan_is_refused_before_any_trial(tmp_path, capsys)
     assert len(err.splitlines()) == 1 and "planners[0]" in err
 
 
+def test_a_cartesian_scenario_is_refused_not_swept_as_joint_angles(tmp_path, capsys) -> None:
+    """Its waypoints are poses; drawn as joint angles every trial was nonsense (and failed)."""
+    scenario = ROOT / "scenarios" / "cartesian_square.toml"
+    out = tmp_path / "out"
+    assert main(["sweep", str(scenario), "--trials", "2", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (
+        f"trajsim: error: {scenario}: task.space: trajsim sweep draws joint-space waypoints; "
+        "a Cartesian task cannot be swept"
+    )
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("text", "field"),
+    [
+        (SCENARIO + '[[disturbances]]\nkind = "payload"\nbody = "nope"\nmass = 1\n', "disturbances[0].body"),
+        (SCENARIO.replace('payload = { body = "link2"', 'payload = { body = "nope"'), "sweep.payload.body"),
+        (SCENARIO.replace('push = { body = "link2"', 'push = { body = "nope"'), "sweep.push.body"),
+    ],
+)
+def test_a_body_the_robot_lacks_is_refused_before_any_trial(text, field, tmp_path, capsys) -> None:
+    assert main(["sweep", str(_write(tmp_path, text)), "--trials", "2", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{field}: 'nope' is not a body" in err
+    assert not (tmp_path / "out" / "results.db").exists()
+
+
 def test_resume_and_out_are_checked(tmp_path, capsys) -> None:
     scenario = _write(tmp_path)
     out = str(tmp_path / "out")

@@ -26,7 +26,7 @@ from trajsim import __version__
 from trajsim.errors import ScenarioError, TrajsimError
 from trajsim.report import clean, write_json
 from trajsim.sweep_db import METRIC_COLUMNS, SweepDB
-from trajsim.sweep_inputs import parse_sweep, trial_document
+from trajsim.sweep_inputs import SweepPlan, parse_sweep, trial_document
 from trajsim.toml_write import dumps
 
 TIMING_COLUMNS = ("planning_time_ms", "sim_steps_per_s")
@@ -163,22 +163,27 @@ def _ray(address: str, calls: list[tuple]) -> Iterator[list[dict[str, Any]]]:
         raise
 
 
-def _check_plans(scenario) -> None:
-    """Plan the scenario as written (no simulation), as `trajsim validate` does.
+def _check_plans(scenario, plan: SweepPlan) -> None:
+    """Check the scenario as written, as `trajsim validate` does, and that it can be swept.
 
     A scenario that cannot plan at all (a planner kind that needs other waypoints,
-    a bad option) is bad input, reported once, not a sweep of failed trials.
+    a bad option, a body the robot lacks, in the scenario or in `[sweep]`) is bad
+    input, reported once, not a sweep of failed trials.
     """
-    from trajsim.plan import plan_all
-    from trajsim.robot_spec import find_robot
-    from trajsim.scenario import check_against_robot
+    from trajsim.run import check_scenario, load_scenario_robot
+    from trajsim.sim.disturbances import body_list
 
-    try:
-        spec = find_robot(scenario.robot.model, scenario.base_dir)
-    except ValueError as exc:
-        raise ScenarioError(str(scenario.path), "robot.model", str(exc)) from None
-    check_against_robot(scenario, spec.dof, spec.limits.position_lower, spec.limits.position_upper)
-    plan_all(scenario, spec.limits, site=scenario.task.site or spec.ee_site)
+    if scenario.task.space != "joint":  # its waypoints are poses: drawn as joint angles they are nonsense
+        why = "trajsim sweep draws joint-space waypoints; a Cartesian task cannot be swept"
+        raise ScenarioError(str(scenario.path), "task.space", why)
+    check_scenario(scenario)
+    drawn = {key: table["body"] for key in ("payload", "push") if (table := getattr(plan, key))}
+    if drawn:
+        bodies = body_list(load_scenario_robot(scenario).model)
+        for key, body in drawn.items():
+            if body not in bodies:
+                message = f"{body!r} is not a body of the robot; it has {', '.join(bodies)}"
+                raise ScenarioError(str(scenario.path), f"sweep.{key}.body", message)
 
 
 def run_sweep(
@@ -197,7 +202,7 @@ def run_sweep(
 
     scenario = load_scenario(scenario_path)  # validates the whole file, [sweep] included
     plan = parse_sweep(str(scenario.path), scenario.sweep)
-    _check_plans(scenario)
+    _check_plans(scenario, plan)
     trials = plan.trials if trials is None else trials
     if trials < 1:
         raise ScenarioError(scenario_path, "--trials", f"must be at least 1, got {trials}")
