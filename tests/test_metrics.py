@@ -32,6 +32,7 @@ from trajsim.metrics import (
     sim_jerk,
     tracking,
     violations,
+    with_steps,
 )
 from trajsim.results import PoseReference
 from trajsim.sim.log import SimLog
@@ -223,9 +224,38 @@ def test_ldlj_invariant_to_amplitude_and_duration(
 
 def test_sim_jerk_is_the_derivative_of_acceleration() -> None:
     t = np.linspace(0.0, 1.0, 101)
-    qdd = np.stack([t**2, 3.0 * t], axis=1)  # second-order differences are exact on quadratics
-    assert np.allclose(sim_jerk(t, qdd), np.stack([2 * t, 3.0 + 0 * t], axis=1))
+    qdd = np.stack([t**2, 3.0 * t], axis=1)
+    # A one-step difference of a quadratic is its derivative at the interval's midpoint, exactly.
+    mid = 0.5 * (t[1:] + t[:-1])
+    expected = np.stack([2 * mid, 3.0 + 0 * mid], axis=1)
+    jerk = sim_jerk(t, qdd)
+    assert np.allclose(jerk[1:], expected, atol=1e-12)
+    assert np.array_equal(jerk[0], jerk[1])
     assert np.array_equal(sim_jerk(t[:1], qdd[:1]), np.zeros((1, 2)))
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    dt=st.floats(1e-4, 1e-2),
+    n=st.integers(5, 60),
+    at=st.floats(0.15, 0.85),
+    jump=st.floats(-50.0, 50.0).filter(lambda v: abs(v) > 1e-3),
+)
+def test_sim_jerk_reads_an_acceleration_step_as_the_reference_counts_it(dt, n, at, jump) -> None:
+    """A simulation that follows its reference exactly shows the reference's jerk, steps included.
+
+    The reference counts an acceleration step as jerk Δa/Δt at the sample nearest
+    the step (`with_steps`); the logged acceleration of an arm that follows it has
+    that step between two samples. Both must read the same (central differences
+    read Δa/(2Δt) over two samples: half the reference's peak).
+    """
+    t = np.arange(n) * dt
+    k = max(2, round(at * (n - 1)))  # the first sample has no step behind it: it takes the second's
+    t_step = t[k] - 0.25 * dt  # nearest sample: k
+    qdd = np.where(t >= t_step, jump, 0.0)[:, None]  # the acceleration as fed and as followed
+    _, jerk_ref = with_steps(t, np.zeros_like(qdd), np.zeros_like(qdd), [t_step], [[0.0]], [[jump]])
+    np.testing.assert_allclose(sim_jerk(t, qdd), jerk_ref, rtol=1e-12, atol=1e-9 * abs(jump) / dt)
+    assert np.max(np.abs(jerk_ref)) == pytest.approx(abs(jump) / dt)
 
 
 # DESIGN.md's JSON, written out here rather than taken from the module under test.

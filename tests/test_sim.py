@@ -384,8 +384,8 @@ def test_push_ramp_validation():
 def test_onset_jerk_falls_as_one_over_the_ramp(planar):
     r"""At the onset the arm's jerk is the force rate through the mass matrix, M^{-1} J_com^T F / ramp.
 
-    Checked against MuJoCo's own M and J at the held pose; the step (ramp 0) is
-    np.gradient's two-sample spread of the acceleration step, M^{-1} J^T F / (2 h).
+    Checked against MuJoCo's own M and J at the held pose; the step (ramp 0) is the
+    acceleration step over one time step, M^{-1} J^T F / h (`sim_jerk`'s one-step difference).
     Gravity compensation only (zero gains): no feedback answers the push within the
     few steps looked at, so the jerk is the push's own.
     """
@@ -407,7 +407,7 @@ def test_onset_jerk_falls_as_one_over_the_ramp(planar):
         log = simulate(planar, hold(q_ref), free, duration_s=0.6, disturbances=[push])
         jerk = np.abs(sim_jerk(log.t, log.qdd))
         peaks[ramp] = jerk[k0 - 2 : k0 + 5].max()
-        expected = a / (2 * h) if ramp == 0 else a / ramp
+        expected = a / h if ramp == 0 else a / ramp
         assert peaks[ramp] == pytest.approx(expected, rel=0.03), ramp
         assert jerk[: k0 - 2].max() < 1e-6 * expected  # held still before the push
     ramps = sorted(peaks)

@@ -26,6 +26,7 @@ from trajsim.results import Event, PlannerResult
 from trajsim.sim.dynamics import reference_dynamics
 from trajsim.sim.log import SimLog
 from trajsim.sim.robot import Robot
+from trajsim.smoothness import sim_jerk
 
 QUANTITIES = ("position", "velocity", "acceleration", "jerk", "torque")
 """Plotted per joint, reference against simulation (units rad, rad/s, rad/s^2, rad/s^3, N m)."""
@@ -87,16 +88,14 @@ def derived_series(result: PlannerResult, robot: Robot) -> tuple[Series, np.ndar
     reference's end-effector path (K, 3) that comes with the torque (`reference_torque_and_path`).
 
     The reference jerk is the exact `reference.qddd` when the planner's reference
-    is at hand, else the gradient of `qdd_ref`; simulated jerk is `np.gradient(qdd, t)`.
+    is at hand, else `sim_jerk` of `qdd_ref`; simulated jerk is `sim_jerk(t, qdd)`, as the metrics
+    measure it.
     """
     log = _log_of(result)
     t = log.t
     ref = result.reference
-    if ref is not None and len(ref) >= 2:
-        jerk_ref = (ref.t, ref.qddd)
-    else:
-        jerk_ref = (t, np.gradient(log.qdd_ref, t, axis=0) if t.size >= 2 else np.zeros_like(log.qdd_ref))
-    jerk_sim = np.gradient(log.qdd, t, axis=0) if t.size >= 2 else np.zeros_like(log.qdd)
+    jerk_ref = (ref.t, ref.qddd) if ref is not None and len(ref) >= 2 else (t, sim_jerk(t, log.qdd_ref))
+    jerk_sim = sim_jerk(t, log.qdd)
     if result.reference_tau is not None and result.reference_ee_pos is not None:
         t_ref, torque_ref, path = t, result.reference_tau, result.reference_ee_pos  # measured in the run
     else:

@@ -23,6 +23,7 @@ from trajsim.scenario import DisturbanceConfig, Expectation, Scenario
 from trajsim.sim import ControllerConfig, Payload, Push, Robot, load_robot, simulate
 from trajsim.sim.disturbances import body_list
 from trajsim.sim.dynamics import reference_dynamics
+from trajsim.smoothness import sim_jerk
 from trajsim.trajectory import OnlineGenerator, PiecewisePolynomial, Sample, Trajectory
 
 _DERIVATIVE_KINDS = ("position", "velocity", "acceleration", "jerk")
@@ -135,8 +136,8 @@ def _measured_reference(reference: Trajectory | None, log) -> Sample:
     """The joint reference at the log's times: exact for trajectories, as fed for online ones."""
     if reference is not None:
         return reference.sample(log.t)
-    jerk = np.gradient(log.qdd_ref, log.t, axis=0) if log.steps > 1 else np.zeros_like(log.qdd_ref)
-    return Sample(log.t, log.q_ref, log.qd_ref, log.qdd_ref, jerk)
+    # Differenced as the simulation's jerk is, so that the two compare like for like.
+    return Sample(log.t, log.q_ref, log.qd_ref, log.qdd_ref, sim_jerk(log.t, log.qdd_ref))
 
 
 def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerResult:

@@ -162,17 +162,23 @@ def peak_jerk(qddd: Any) -> float:
 
 
 def sim_jerk(t: Any, qdd: Any) -> np.ndarray:
-    """Simulated jerk (T, dof) in rad/s^3: `np.gradient` of the logged acceleration over `t`.
+    """Simulated jerk (T, dof) in rad/s^3: the one-step difference of the logged acceleration.
 
-    The log holds MuJoCo's `qacc` per step, not jerk, so jerk is its finite
-    difference (second order: central inside, one-sided at the ends). It is
-    noisy by nature: meaningful for contact-free arms, but dependent on the
-    time step (a torque step of the controller is a qacc step, i.e. a spike of
-    height ~ step / dt). `peak_jerk_sim_rad_s3` and the simulation's jerk
-    violations measure this. A single sample gives zeros.
+    The log holds MuJoCo's `qacc` per step, not jerk, so jerk is
+    `(qdd[k] - qdd[k-1]) / (t[k] - t[k-1])`; the first sample, with nothing
+    before it, takes the second's value. One step, not `np.gradient`'s central difference, because that is
+    how the reference's jerk counts a step (`with_steps`: an acceleration step
+    Δa is Δa/Δt at one sample): the central difference would read the same step
+    as Δa/(2Δt) over two samples, so a simulation that follows its reference
+    exactly would show half its jerk. It is noisy by nature and depends on the
+    time step (a torque step of the controller is a qacc step). A single sample
+    gives zeros.
     """
     qdd = finite("qdd", qdd, 2)
     t = times(t, qdd.shape[0])
     if t.size < 2:
         return np.zeros_like(qdd)
-    return np.gradient(qdd, t, axis=0, edge_order=2 if t.size > 2 else 1)
+    jerk = np.empty_like(qdd)
+    jerk[1:] = np.diff(qdd, axis=0) / np.diff(t)[:, None]
+    jerk[0] = jerk[1]
+    return jerk
