@@ -6,3 +6,7 @@ import os
 # MuJoCo renders offscreen through EGL on a machine without a display.
 os.environ.setdefault("CI", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+# Before any test module imports mink (which imports proxsuite): trajsim picks proxsuite's
+# reproducible build (trajsim.portable_proxsuite).
+import trajsim  # noqa: F401

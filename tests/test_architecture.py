@@ -11,7 +11,17 @@ PACKAGE = Path(__file__).resolve().parent.parent / "trajsim"
 
 # Layers in the order data flows; a module may import its own layer and earlier ones only.
 LAYERS: list[tuple[str, ...]] = [
-    ("errors", "trajectory", "rotations", "limits", "task", "_arrays", "robot_spec", "toml_write"),
+    (
+        "errors",
+        "trajectory",
+        "rotations",
+        "limits",
+        "task",
+        "_arrays",
+        "robot_spec",
+        "toml_write",
+        "portable_proxsuite",
+    ),
     ("planners", "retime"),
     ("ik", "ik_bounds", "ik_config", "ik_kinematics", "ik_mink", "ik_qp"),
     ("sim",),

@@ -1,5 +1,10 @@
 """Differential IK: the lecture's bounds checked numerically, each QP step against scipy, both backends."""
 
+import json
+import subprocess
+import sys
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
@@ -12,6 +17,8 @@ from trajsim.ik_bounds import step_bounds
 from trajsim.limits import JointLimits
 from trajsim.planners import get
 from trajsim.task import CartesianTask
+
+ROOT = Path(__file__).resolve().parent.parent
 
 # A 7-hinge arm with alternating axes, like a Panda without the meshes.
 _AXES = ["0 0 1" if i % 2 == 0 else "0 1 0" for i in range(7)]
@@ -423,3 +430,52 @@ def test_the_lsq_fallback_of_a_shaped_step_solves_the_shaped_problem(monkeypatch
         shaped_fallbacks += (c < 1.0) and stepper.fallback_steps > before
         q_prev, q = q, np.clip(q + dq, lo, hi)
     assert shaped_fallbacks > 50  # the fallback really ran on shaped steps
+
+
+def test_a_cartesian_run_gives_the_same_numbers_in_every_process(tmp_path) -> None:
+    """Same scenario, same numbers, process after process (the IK's QP solver included).
+
+    proxsuite's vectorised builds differ at 1e-20 between processes on the same
+    inputs and the bound decisions of a stop-at-every-frame slerp grow that to
+    visible differences (trajsim.portable_proxsuite). In-process repeats cannot
+    show it: a process keeps its memory layout. The first 0.6 s of
+    `dense_frames`, in separate interpreters, must agree to the bit.
+    """
+    import tomllib
+
+    from trajsim.toml_write import dumps
+
+    doc = tomllib.loads((ROOT / "scenarios" / "dense_frames.toml").read_text())
+    doc["task"]["waypoints"] = doc["task"]["waypoints"][:31]
+    doc["task"]["times"] = doc["task"]["times"][:31]
+    doc["planners"] = [p for p in doc["planners"] if p["kind"] == "slerp"]
+    doc.pop("expect", None)
+    scenario = tmp_path / "frames.toml"
+    scenario.write_text(dumps(doc))
+    script = (
+        "import json, sys, trajsim.cli as c; c.main(['run', sys.argv[1], '--json', sys.argv[2], '--quiet']);"
+        "import trajsim.portable_proxsuite as p; print(p.loaded_build())"
+    )
+    answers = set()
+    for k in range(6):
+        out = tmp_path / f"r{k}.json"
+        proc = subprocess.run([sys.executable, "-c", script, str(scenario), str(out)],
+                              capture_output=True, text=True, timeout=300, check=True)  # fmt: skip
+        assert proc.stdout.split() == ["proxsuite.proxsuite_pywrap"], proc.stdout + proc.stderr
+        metrics = json.loads(out.read_text())["planners"]["slerp"]["metrics"]
+        for key in ("planning_time_ms", "sim_steps_per_s"):
+            metrics.pop(key)
+        answers.add(json.dumps(metrics, sort_keys=True))
+    assert len(answers) == 1
+
+
+def test_proxsuite_imported_before_trajsim_is_said_not_silent() -> None:
+    """mink imports proxsuite (through qpsolvers); imported first, it picks the vectorised build."""
+    script = "import mink, trajsim.ik_qp, trajsim.portable_proxsuite as p; print(p.loaded_build())"
+    proc = subprocess.run([sys.executable, "-W", "always", "-c", script], capture_output=True, text=True,
+                          timeout=120, check=True)  # fmt: skip
+    assert proc.stdout.split() != ["proxsuite.proxsuite_pywrap"]  # what this machine's CPU picked
+    assert "RuntimeWarning: proxsuite was imported before trajsim" in proc.stderr
+    quiet = subprocess.run([sys.executable, "-W", "always", "-c", "import trajsim, mink, trajsim.ik_qp"],
+                           capture_output=True, text=True, timeout=120, check=True)  # fmt: skip
+    assert "proxsuite" not in quiet.stderr

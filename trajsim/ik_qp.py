@@ -17,6 +17,8 @@ arithmetic, is the cost.
 
 from __future__ import annotations
 
+import warnings
+
 import mujoco
 import numpy as np
 import proxsuite
@@ -25,6 +27,15 @@ from scipy.linalg import lapack
 from trajsim.ik_config import IKConfig
 from trajsim.ik_kinematics import SiteKinematics
 from trajsim.limits import JointLimits
+from trajsim.portable_proxsuite import PORTABLE_MODULE, loaded_build
+
+if loaded_build() != PORTABLE_MODULE:
+    warnings.warn(
+        f"proxsuite was imported before trajsim and loaded {loaded_build()}: IK results may differ "
+        "from run to run in the last bits (import trajsim first; see trajsim.portable_proxsuite)",
+        RuntimeWarning,
+        stacklevel=2,
+    )
 
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 _WARM = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
