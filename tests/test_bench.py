@@ -180,6 +180,64 @@ def test_planted_regression_fails_naming_it_and_equal_baseline_passes(first_run,
     assert "tracking_rms_rad" in summary and len(results["failures"]) == 1
 
 
+def test_the_gate_says_what_it_compared_and_fails_when_it_compared_nothing(first_run, capsys) -> None:
+    tmp = first_run["tmp"]
+    suite = write_suite(tmp / "coverage", failing=False)
+    only_alpha = tmp / "only_alpha.json"
+    base = copy.deepcopy(first_run["results"])
+    base["scenarios"] = {"alpha": base["scenarios"]["alpha"]}
+    only_alpha.write_text(json.dumps(base))
+    code, err, results, summary = bench(
+        [str(suite), "--out", str(tmp / "partly"), "--no-figures", "--baseline", str(only_alpha)], capsys
+    )
+    assert code == 0, err
+    said = (
+        f"Gated against {only_alpha}: 1 scenario(s) compared; not in it, so not gated: tiny beta, tiny gamma."
+    )
+    assert said in err.splitlines()
+    assert said.replace(str(only_alpha), f"`{only_alpha}`") in summary
+    assert results["baseline"] == {
+        "file": str(only_alpha),
+        "compared": ["tiny alpha"],
+        "not_in_baseline": ["tiny beta", "tiny gamma"],
+    }
+    # A baseline of other scenarios (renamed ones, an empty document) gates nothing: that fails.
+    for name, document in (
+        ("empty", {}),
+        ("renamed", {"scenarios": {"x": {**base["scenarios"]["alpha"], "scenario": "tiny alphabet"}}}),
+    ):
+        path = tmp / f"{name}.json"
+        path.write_text(json.dumps(document))
+        code, err, results, _ = bench(
+            [str(suite / "alpha.toml"), "--out", str(tmp / name), "--no-figures", "--baseline", str(path)],
+            capsys,
+        )
+        assert code == 1, (name, err)
+        assert results["failures"] == [
+            f"{path}: --baseline holds none of this run's scenarios (matched by name)"
+        ]
+
+
+def test_a_misspelled_tolerance_metric_is_bad_input(first_run, capsys) -> None:
+    out = first_run["tmp"] / "typo"
+    code = main(
+        [
+            "bench",
+            str(first_run["suite"] / "alpha.toml"),
+            "--out",
+            str(out),
+            "--tolerance",
+            "trackng_rms_rad=1",
+        ]
+    )
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert err.startswith(
+        "trajsim: error: trajsim bench: --tolerance: 'trackng_rms_rad' is not a gated metric; known: "
+    )
+    assert "tracking_rms_rad" in err and len(err.splitlines()) == 1 and not out.exists()
+
+
 def test_a_scenario_that_fails_to_load_does_not_stop_the_others(first_run, capsys) -> None:
     tmp = first_run["tmp"]
     suite = write_suite(tmp / "with_bad", failing=False)

@@ -6,7 +6,7 @@ import copy
 
 import pytest
 
-from trajsim.gates import baseline_failures, parse_tolerances
+from trajsim.gates import baseline_failures, gated_metrics, gated_names, parse_tolerances
 
 
 def entry(rms: float = 1e-4, ldlj: float = -5.3, samples: int = 0, status: str = "ok") -> dict:
@@ -56,9 +56,10 @@ def test_tolerance_and_direction() -> None:
 
 def test_new_violations_and_status_changes_fail() -> None:
     base = {"scenarios": {"s": entry()}}
-    assert "violations.reference.velocity.samples" in baseline_failures(
-        base, {"s": entry(samples=3)}, parse_tolerances([])
-    )[0]
+    assert (
+        "violations.reference.velocity.samples"
+        in baseline_failures(base, {"s": entry(samples=3)}, parse_tolerances([]))[0]
+    )
     assert "status diverged" in baseline_failures(base, {"s": entry(status="diverged")}, {})[0]
     missing = entry()
     missing["planners"] = {}
@@ -69,7 +70,25 @@ def test_single_run_json_works_as_a_baseline() -> None:
     assert baseline_failures(entry(rms=1e-6), {"s": entry(rms=1e-4)}, {"*": 0.1})
 
 
-@pytest.mark.parametrize("spec", ["abc", "x=-1", "tracking_rms_rad=nan"])
-def test_bad_tolerance(spec: str) -> None:
-    with pytest.raises(ValueError, match="--tolerance"):
+@pytest.mark.parametrize(
+    ("spec", "why"),
+    [("abc", "must be VALUE or METRIC=VALUE"), ("tracking_rms_rad=-1", "must be a number >= 0"),
+     ("tracking_rms_rad=nan", "must be a number >= 0"),
+     ("trackng_rms_rad=0.2", "'trackng_rms_rad' is not a gated"),
+     ("violations.simulation.torque.time_s=1", "not a gated metric"),
+     ("planning_time_ms=1", "not a gated metric")],
+)  # fmt: skip
+def test_bad_tolerance(spec: str, why: str) -> None:
+    with pytest.raises(ValueError, match=why):
         parse_tolerances([spec])
+
+
+def test_every_gated_metric_takes_a_tolerance() -> None:
+    """The names `--tolerance` accepts are exactly those `gated_metrics` yields for a full entry."""
+    full = entry(samples=1)["planners"]["quintic"]["metrics"]
+    names = {key for key, _, _ in gated_metrics(full)}
+    assert names <= set(gated_names())
+    assert parse_tolerances([f"{n}=0.5" for n in gated_names()]) == {
+        "*": 0.1,
+        **dict.fromkeys(gated_names(), 0.5),
+    }

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 from trajsim import __version__
 from trajsim.bench_pool import Worker, run_tasks, set_headless_gl
 from trajsim.errors import TrajsimError, one_line
-from trajsim.gates import baseline_failures, parse_tolerances
+from trajsim.gates import baseline_coverage, baseline_failures, parse_tolerances
 from trajsim.report import clean, write_json
 
 if TYPE_CHECKING:  # for hints only: the workers import these where they use them
@@ -192,26 +192,33 @@ def write_outputs(
     failures: list[str],
     jobs: int,
     wall_s: float,
+    baseline: dict[str, Any] | None = None,
 ) -> None:
-    """results.json and summary.md from what has finished so far."""
+    """results.json and summary.md from what has finished so far.
+
+    `baseline`: the file gated against and what it covered (`file`, `compared`,
+    `not_in_baseline`), once the gates have run.
+    """
     scenarios = {k: {f: v for f, v in e.items() if f != "markdown"} for k, e in sorted(entries.items())}
-    write_json(
-        out / "results.json",
-        {
-            "trajsim_version": __version__,
-            "jobs": jobs,
-            "wall_time_s": wall_s,
-            "scenarios": scenarios,
-            "unfinished": unfinished,
-            "failures": failures,
-        },
-    )
+    document = {
+        "trajsim_version": __version__,
+        "jobs": jobs,
+        "wall_time_s": wall_s,
+        "scenarios": scenarios,
+        "unfinished": unfinished,
+        "failures": failures,
+    }
+    if baseline is not None:
+        document["baseline"] = baseline
+    write_json(out / "results.json", document)
     lines = [
         "# trajsim bench",
         "",
         f"{len(entries)} scenario(s) in {wall_s:.1f} s with {jobs} job(s); trajsim {__version__}.",
         "",
     ]
+    if baseline is not None:
+        lines += [_baseline_line(baseline), ""]
     if failures:
         lines += ["## Failed", "", *(f"- {f}" for f in failures), ""]
     if unfinished:
@@ -235,6 +242,14 @@ def write_outputs(
             lines.append(f"![{Path(fig).stem}]({fig})")
         lines.append("")
     (out / "summary.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def _baseline_line(baseline: dict[str, Any]) -> str:
+    """What the gate compared: the baseline file, how many scenarios, which were new to it."""
+    line = f"Gated against `{baseline['file']}`: {len(baseline['compared'])} scenario(s) compared"
+    if baseline["not_in_baseline"]:
+        line += f"; not in it, so not gated: {', '.join(baseline['not_in_baseline'])}"
+    return line + "."
 
 
 def _entry_failed(entry: dict[str, Any]) -> bool:
@@ -331,9 +346,16 @@ def run_bench(
             if "recording_error" in e:
                 failures.append(f"{name}: recording failed: {e['recording_error']}")
     failures += [f"{name}: did not finish: {why}" for name, why in sorted(crashed.items())]
+    coverage = None
     if base is not None:
-        failures += baseline_failures(base, {k: clean(v) for k, v in entries.items()}, tolerances)
-    write_outputs(out, entries, unfinished, failures, jobs, time.perf_counter() - start)
+        measured = {k: clean(v) for k, v in entries.items() if "error" not in v}
+        failures += baseline_failures(base, measured, tolerances)
+        compared, new = baseline_coverage(base, measured)
+        coverage = {"file": str(baseline), "compared": compared, "not_in_baseline": new}
+        if measured and not compared:  # a gate that compared nothing must not pass
+            failures.append(f"{baseline}: --baseline holds none of this run's scenarios (matched by name)")
+        print(_baseline_line(coverage).replace("`", ""), file=sys.stderr)
+    write_outputs(out, entries, unfinished, failures, jobs, time.perf_counter() - start, coverage)
     for f in failures:
         print(f"FAILED {one_line(f)}", file=sys.stderr)
     print(

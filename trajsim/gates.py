@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
+from trajsim.limits import KINDS
 from trajsim.metrics import METRIC_KEYS, lower_is_better
 
 DEFAULT_TOLERANCE = 0.1
@@ -16,20 +17,49 @@ ABSOLUTE_SLACK = 1e-12
 TIMING_KEYS = ("planning_time_ms", "sim_steps_per_s")
 """Depend on the machine, not on the code's results: never gated."""
 
+GATED_VIOLATION_FIELDS = ("samples", "worst_excess")
+"""What is compared of each limit violation (time over follows from samples)."""
+
+
+def gated_names() -> list[str]:
+    """Every metric name a gate compares (and a `--tolerance METRIC=` may name)."""
+    names = [k for k in METRIC_KEYS if k not in TIMING_KEYS and k != "violations"]
+    names += [f"violations.{which}.{kind}.{field}" for which in ("reference", "simulation")
+              for kind in KINDS for field in GATED_VIOLATION_FIELDS]  # fmt: skip
+    return names
+
 
 def parse_tolerances(specs: Sequence[str]) -> dict[str, float]:
-    """`["0.05", "tracking_rms_rad=0.2"]` -> {"*": 0.05, "tracking_rms_rad": 0.2}."""
+    """`["0.05", "tracking_rms_rad=0.2"]` -> {"*": 0.05, "tracking_rms_rad": 0.2}.
+
+    Raises:
+        ValueError: a value that is not a number >= 0, or a metric no gate compares (a typo
+            would otherwise leave its metric at the default tolerance without a word).
+    """
     out = {"*": DEFAULT_TOLERANCE}
+    known = gated_names()
     for spec in specs:
         key, _, value = spec.rpartition("=")
         try:
             tol = float(value)
         except ValueError:
-            raise ValueError(f"--tolerance must be VALUE or METRIC=VALUE, got {spec!r}") from None
+            raise ValueError(f"must be VALUE or METRIC=VALUE, got {spec!r}") from None
         if not tol >= 0:
-            raise ValueError(f"--tolerance must not be negative, got {spec!r}")
+            raise ValueError(f"must be a number >= 0, got {spec!r}")
+        if key and key not in known:
+            shown = ", ".join(k for k in known if not k.startswith("violations."))
+            raise ValueError(
+                f"{key!r} is not a gated metric; known: {shown}, violations.<reference|simulation>."
+                f"<{'|'.join(KINDS)}>.<{'|'.join(GATED_VIOLATION_FIELDS)}>"
+            )
         out[key or "*"] = tol
     return out
+
+
+def baseline_coverage(baseline: Mapping[str, Any], current: Mapping[str, Any]) -> tuple[list[str], list[str]]:
+    """(scenarios compared, scenarios of this run the baseline lacks), by scenario name."""
+    base, now = _by_name(baseline), _by_name({"scenarios": current})
+    return sorted(set(base) & set(now)), sorted(set(now) - set(base))
 
 
 def gated_metrics(metrics: Mapping[str, Any]) -> Iterator[tuple[str, float, bool]]:
@@ -40,7 +70,7 @@ def gated_metrics(metrics: Mapping[str, Any]) -> Iterator[tuple[str, float, bool
             yield key, float(value), lower_is_better(key)
     for which, kinds in (metrics.get("violations") or {}).items():
         for kind, entry in (kinds or {}).items():
-            for field in ("samples", "worst_excess"):
+            for field in GATED_VIOLATION_FIELDS:
                 value = (entry or {}).get(field)
                 if isinstance(value, int | float):
                     yield f"violations.{which}.{kind}.{field}", float(value), True
