@@ -57,6 +57,10 @@ def modules() -> list[Path]:
     return sorted(p for p in PACKAGE.rglob("*.py") if p.name != "__init__.py" or p.parent != PACKAGE)
 
 
+def _is_module(name: str) -> bool:
+    return (PACKAGE / f"{name}.py").is_file() or (PACKAGE / name).is_dir()
+
+
 def imports(path: Path) -> list[tuple[str, int]]:
     """(imported module, line) for every import not under `if TYPE_CHECKING:`."""
     tree = ast.parse(path.read_text())
@@ -70,8 +74,13 @@ def imports(path: Path) -> list[tuple[str, int]]:
             continue
         if isinstance(node, ast.Import):
             found += [(a.name, node.lineno) for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module == "trajsim" and node.level == 0:
+            # `from trajsim import run` names module run; `from trajsim import __version__` no module.
+            found += [(f"trajsim.{a.name}", node.lineno) for a in node.names if _is_module(a.name)]
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             found.append((node.module, node.lineno))
+        elif isinstance(node, ast.ImportFrom) and node.level > 0:  # relative: resolved from the file
+            raise AssertionError(f"{path}:{node.lineno}: relative import; trajsim imports absolutely")
     return found
 
 
@@ -93,6 +102,13 @@ def test_imports_flow_forward(path: Path) -> None:
         target = parts[1]
         assert layer_of(target) <= rank, f"{path.name}:{line}: {me} imports {name}, which comes after it"
         assert target not in FORBIDDEN.get(me, ()), f"{path.name}:{line}: {me} must not import {name}"
+
+
+def test_the_import_scan_sees_every_form(tmp_path: Path) -> None:
+    """`import trajsim.x`, `from trajsim.x import y` and `from trajsim import x` all name x."""
+    probe = tmp_path / "probe.py"
+    probe.write_text("import trajsim.run\nfrom trajsim.plan import plan_all\nfrom trajsim import cli, sim\n")
+    assert imports(probe) == [("trajsim.run", 1), ("trajsim.plan", 2), ("trajsim.cli", 3), ("trajsim.sim", 3)]
 
 
 def test_every_module_has_a_layer() -> None:

@@ -307,6 +307,15 @@ def test_ctrl_c_keeps_finished_scenarios_and_names_the_rest(tmp_path: Path) -> N
     assert "## Did not finish\n\n- zeta" in (out / "summary.md").read_text()
 
 
+def _can_render() -> bool:
+    """Whether MuJoCo's offscreen renderer works here (MUJOCO_GL=egl on a machine with EGL).
+
+    Probed in a child process: without GL, GLFW aborts the process instead of raising.
+    """
+    probe = "import mujoco as m; m.Renderer(m.MjModel.from_xml_string('<mujoco/>'), 8, 8).render()"
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True, timeout=60).returncode == 0
+
+
 def test_figures_are_written_and_linked(tmp_path: Path, capsys) -> None:
     suite = write_suite(tmp_path / "suite", failing=False)
     out = tmp_path / "out"
@@ -315,9 +324,9 @@ def test_figures_are_written_and_linked(tmp_path: Path, capsys) -> None:
     figures = results["scenarios"]["alpha"]["figures"]
     expected = {"alpha/metrics.png", "alpha/quintic_joints.png", "alpha/cubic_joints.png"}
     assert expected <= set(figures)
-    # Frames need an offscreen GL context; where there is one, each planner gets a strip.
+    # Frames need an offscreen GL context: where MuJoCo can render, each planner must get a strip.
     frames = {f for f in figures if f.endswith("_frames.png")}
-    assert frames in (set(), {"alpha/quintic_frames.png", "alpha/cubic_frames.png"})
+    assert frames == ({"alpha/quintic_frames.png", "alpha/cubic_frames.png"} if _can_render() else set())
     for fig in figures:
         assert (out / fig).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert f"]({fig})" in summary

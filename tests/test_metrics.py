@@ -429,3 +429,72 @@ def test_a_velocity_step_is_an_acceleration_impulse() -> None:
     velocity = np.cumsum(acc[:, 0] * dt)  # from rest before t = 0
     assert velocity[k - 1] == pytest.approx(1.0) and velocity[k] == pytest.approx(3.0)
     assert abs(velocity[-1]) < 1e-9
+
+
+def test_tracking_is_the_norm_over_joints_at_each_sample() -> None:
+    """Errors of 3e-3 and 4e-3 rad on two joints at once are one error of 5e-3 (a 3-4-5 triangle)."""
+    q = np.zeros((50, 3))
+    off = q.copy()
+    off[20, :2] = [3e-3, 4e-3]  # one sample off on two joints
+    off[30, 2] = 4.5e-3  # another, larger on one joint than either above, smaller than their norm
+    m = tracking(q, off)
+    assert m["tracking_max_rad"] == pytest.approx(5e-3, rel=1e-12)
+    assert m["tracking_rms_rad"] == pytest.approx(np.sqrt((25e-6 + 4.5e-3**2) / 50), rel=1e-12)
+    assert m["tracking_max_rad"] >= m["tracking_rms_rad"]
+
+
+def test_an_excess_above_rounding_counts_and_one_at_rounding_does_not() -> None:
+    t = np.array([0.0, 0.1, 0.2])
+    over = violations(t, np.array([0.0, 2.0 * (1 + 1e-9), 0.0]), -2.0, 2.0)
+    assert over["samples"] == 1 and over["worst_excess"] == pytest.approx(2e-9, rel=1e-6)
+    assert over["time_s"] == pytest.approx(0.1)
+    on = violations(t, np.array([0.0, 2.0 * (1 + 1e-13), 0.0]), -2.0, 2.0)  # a rounded value on the bound
+    assert on["samples"] == 0 and on["worst_excess"] == 0.0
+
+
+def test_a_reference_moving_at_its_start_has_no_step_there() -> None:
+    """q = t on [0, 1] then rest: only the stop at t = 1 is a velocity step (the arm starts moving).
+
+    Its start is where the simulation starts (at the reference's velocity), so
+    the jump from rest that `steps` reports at t = 0 must not be counted: the
+    jerk there is zero, and the acceleration impulse -1/dt is at t = 1 only.
+    """
+    from trajsim.trajectory import PiecewisePolynomial
+
+    ramp = PiecewisePolynomial([0.0, 1.0], np.array([[1.0], [0.0]]))  # q = t, one joint
+    dt = 1e-3
+    t = np.arange(0.0, 1.2 + dt / 2, dt)
+    ref = ramp.sample(t)
+    knots, dv = ramp.steps(1)
+    limits = JointLimits.unlimited(1)
+    limits = JointLimits(limits.position_lower, limits.position_upper, limits.velocity,
+                         np.array([10.0]), limits.jerk, limits.torque)  # fmt: skip
+    m = compute_metrics(reference=ref, log=_log(ref), limits=limits, planning_time_ms=0.0, duration_s=1.0,
+                        steps=(knots, dv, ramp.steps(2)[1]))  # fmt: skip
+    acceleration = m["violations"]["reference"]["acceleration"]
+    assert acceleration["samples"] == 1  # -1/dt = -1000 rad/s^2 at t = 1, nothing at t = 0
+    assert acceleration["worst_excess"] == pytest.approx(1.0 / dt - 10.0)
+    # The stop's impulse is a jerk of +-1/dt^2 on the two samples around t = 1; nothing at t = 0.
+    assert m["peak_jerk_ref_rad_s3"] == pytest.approx(1.0 / dt**2)
+    _, jerk = with_steps(t, ref.qdd, ref.qddd, knots[1:], dv[1:], np.zeros_like(dv[1:]))
+    assert jerk[0, 0] == 0.0
+
+
+@settings(max_examples=40, deadline=None)
+@given(offset=st.floats(-0.49, 0.49), dt=st.floats(1e-4, 1e-2), size=st.floats(1e-6, 1e3))
+def test_with_steps_places_a_step_at_its_nearest_sample(offset, dt, size) -> None:
+    """A step between samples lands on the nearer one, at any size above rounding (1e-9 of its scale)."""
+    t = np.arange(20) * dt
+    at = t[10] + offset * dt  # nearest sample: 10
+    z = np.zeros((20, 1))
+    _, jerk = with_steps(t, z, z, [at], [[0.0]], [[size]])
+    assert np.flatnonzero(jerk[:, 0]).tolist() == [10]
+    assert jerk[10, 0] == pytest.approx(size / dt)
+    # The scale of rounding is the largest step, or 1 (rad/s, rad/s^2) when all are smaller:
+    scale = max(size, 1.0)
+    # a step of 1e-6 of it is kept, next to the large one...
+    _, both = with_steps(t, z, z, [at, t[15]], [[0.0], [0.0]], [[size], [scale * 1e-6]])
+    assert np.flatnonzero(both[:, 0]).tolist() == [10, 15]
+    # ...and one of 1e-12 of it is rounding of a continuous derivative, left out.
+    _, rounding = with_steps(t, z, z, [at, t[15]], [[0.0], [0.0]], [[size], [scale * 1e-12]])
+    assert np.flatnonzero(rounding[:, 0]).tolist() == [10]

@@ -107,3 +107,49 @@ def test_divergence_in_the_first_step_is_a_result(tmp_path: Path, controller: st
     entry = json.loads(out.read_text())["planners"]["quintic"]
     assert entry["status"] == "diverged"
     assert "diverged at t = 0.0000 s" in entry["error"]
+
+
+def _result(label: str, metrics: dict | None, status: str = "ok", error: str | None = None):
+    from trajsim.results import PlannerResult
+
+    return PlannerResult(label, "quintic", status, error, metrics=metrics)
+
+
+@pytest.mark.parametrize(
+    ("value", "low", "high", "failure"),
+    [
+        (0.5, 0.2, 1.0, None),
+        (0.2, 0.2, 1.0, None),  # bounds are inclusive
+        (1.0, 0.2, 1.0, None),
+        (0.1, 0.2, 1.0, "p.tracking_rms_rad = 0.1 is below min 0.2"),
+        (1.5, 0.2, 1.0, "p.tracking_rms_rad = 1.5 exceeds max 1"),
+        (0.1, 0.2, None, "p.tracking_rms_rad = 0.1 is below min 0.2"),
+        (9.0, None, 1.0, "p.tracking_rms_rad = 9 exceeds max 1"),
+    ],
+)
+def test_expectations_check_both_bounds(value, low, high, failure) -> None:
+    from trajsim.run import check_expectations
+    from trajsim.scenario import Expectation
+
+    expect = (Expectation("p.tracking_rms_rad", "p", ("tracking_rms_rad",), low, high),)
+    got = check_expectations(expect, {"p": _result("p", {"tracking_rms_rad": value})})
+    assert got == ([] if failure is None else [failure])
+
+
+def test_expectations_of_unmeasured_and_unselected_planners() -> None:
+    from trajsim.run import check_expectations
+    from trajsim.scenario import Expectation
+
+    nested = ("violations", "simulation", "torque", "samples")
+    expect = (
+        Expectation("p.x", "p", nested, None, 0.0),
+        Expectation("q.x", "q", ("tracking_rms_rad",), 0.1, None),  # q was not run: not checked
+    )
+    failed = _result("p", None, status="failed", error="IK infeasible")
+    assert check_expectations(expect, {"p": failed}) == [
+        "p.violations.simulation.torque.samples: not measured (failed: IK infeasible)"
+    ]
+    measured = _result("p", {"violations": {"simulation": {"torque": {"samples": 3}}}})
+    assert check_expectations(expect, {"p": measured}) == [
+        "p.violations.simulation.torque.samples = 3 exceeds max 0"
+    ]
