@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.interpolate import CubicSpline
 
 from trajsim import rotations as rot
 from trajsim.limits import JointLimits
@@ -110,6 +111,28 @@ def test_cartesian_linear_blends_do_not_stop():
     a = _plan("cartesian_linear", task, blend=0.0).sample(tt)
     b = _plan("slerp", task).sample(tt)
     assert np.allclose(a.position, b.position) and np.allclose(a.quaternion, b.quaternion)
+
+
+@pytest.mark.parametrize("kind", ("squad", "quaternion_cubic"))
+def test_splines_are_scipy_natural_cubics_where_the_clock_is_real_time(kind):
+    """Between the second and second-to-last waypoints keyframe time is task time, so the
+    positions (and quaternion_cubic's normalised quaternion) are scipy's natural cubic spline."""
+    task = _task(6, n=6)
+    x = task.times
+    t = np.linspace(x[1], x[-2], 401)
+    s = _plan(kind, task).sample(t)
+    pos = CubicSpline(x, task.poses[:, :3], bc_type="natural")
+    np.testing.assert_allclose(s.position, pos(t), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(s.velocity, pos(t, 1), rtol=0, atol=1e-10)
+    np.testing.assert_allclose(s.acceleration, pos(t, 2), rtol=0, atol=1e-9)
+    if kind == "quaternion_cubic":
+        q = task.poses[:, 3:] / np.linalg.norm(task.poses[:, 3:], axis=1, keepdims=True)
+        for k in range(1, q.shape[0]):  # the shorter way round between keyframes
+            if q[k] @ q[k - 1] < 0.0:
+                q[k] = -q[k]
+        want = CubicSpline(x, q, bc_type="natural")(t)
+        want /= np.linalg.norm(want, axis=1, keepdims=True)
+        np.testing.assert_allclose(s.quaternion, want, rtol=0, atol=1e-12)
 
 
 def test_quaternion_cubic_about_a_fixed_axis():

@@ -13,7 +13,7 @@ from scipy.linalg import expm
 
 from trajsim.planners import registry
 from trajsim.planners.dmp import JointDMP
-from trajsim.planners.dmp_core import propagator
+from trajsim.planners.dmp_core import Basis, propagator
 from trajsim.task import JointTask
 from trajsim.trajectory import OnlineGenerator, Sample, Trajectory
 
@@ -92,6 +92,23 @@ def test_rollout_derivatives_are_consistent(demo7: Sample) -> None:
         fd = np.gradient(getattr(ref, lo), ref.t, axis=0)[2:-2]
         scale = np.max(np.abs(getattr(ref, hi))) + 1.0
         assert np.max(np.abs(fd - getattr(ref, hi)[2:-2])) < tol * scale
+
+
+@pytest.mark.parametrize(
+    ("n", "alpha_x", "overlap"), [(2, 1.0, 0.5), (10, 4.6, 0.5), (25, 3.0, 0.1), (40, 1.0, 0.8)]
+)
+def test_basis_neighbours_cross_at_the_overlap(n: int, alpha_x: float, overlap: float) -> None:
+    """psi_i(c_{i+1}) = exp(-h_i (c_{i+1} - c_i)^2) = overlap, read from the design matrix.
+
+    At x = c_j the gate x and the normalisation cancel in phi_i / phi_j, and psi_j(c_j) = 1,
+    so the ratio is psi_i(c_j) itself; the centres are recomputed here from their definition.
+    """
+    centres = np.exp(-alpha_x * np.linspace(0.0, 1.0, n))
+    phi = Basis(n, alpha_x, overlap).design(centres)  # row j: the basis at x = c_j
+    i = np.arange(n - 1)
+    np.testing.assert_allclose(phi[i + 1, i] / phi[i + 1, i + 1], overlap, rtol=1e-9)
+    # the last Gaussian takes its neighbour's width, so it reaches back to c_{n-2} at overlap too
+    np.testing.assert_allclose(phi[n - 2, n - 1] / phi[n - 2, n - 2], overlap, rtol=1e-9)
 
 
 @settings(max_examples=15, deadline=None)

@@ -5,6 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import ruckig
+import toppra
+import toppra.algorithm
+import toppra.constraint
 
 from trajsim.limits import JointLimits
 from trajsim.planners import registry
@@ -17,8 +20,14 @@ GOAL = np.array([0.8, -0.3, 0.4, -1.8, 0.3, 1.9, 0.2])
 
 def _limits(dof=7):
     rng = np.random.default_rng(5)
-    return JointLimits(np.full(dof, -3.5), np.full(dof, 3.5), rng.uniform(1.5, 2.6, dof),
-                       rng.uniform(5, 20, dof), rng.uniform(50, 500, dof), np.full(dof, np.inf))
+    return JointLimits(
+        np.full(dof, -3.5),
+        np.full(dof, 3.5),
+        rng.uniform(1.5, 2.6, dof),
+        rng.uniform(5, 20, dof),
+        rng.uniform(50, 500, dof),
+        np.full(dof, np.inf),
+    )
 
 
 @pytest.mark.parametrize("sync", ["time", "phase"])
@@ -52,20 +61,35 @@ def test_ruckig_needs_two_waypoints_and_finite_jerk():
         registry.get("ruckig").factory(JointTask(np.stack([HOME, GOAL])), no_jerk)
 
 
-def test_toppra_respects_its_limits_and_reaches_the_waypoints():
+@pytest.mark.parametrize("gridpoints", [200, 57])
+def test_toppra_wrapper_reproduces_toppra_and_reaches_the_waypoints(gridpoints):
     lim = _limits()
     wp = np.stack([HOME, 0.5 * (HOME + GOAL) + 0.2, GOAL])
-    tr = registry.get("toppra").factory(JointTask(wp), lim)
+    tr = registry.get("toppra").factory(JointTask(wp), lim, gridpoints=gridpoints)
     assert isinstance(tr, PiecewisePolynomial)
     s = tr.sample([0.0, tr.duration])
     np.testing.assert_allclose(s.q, wp[[0, -1]], atol=1e-9)
     np.testing.assert_allclose(s.qd, 0.0, atol=1e-6)
-    # toppra enforces limits at its grid points only; the cubic spline it refits through
-    # them overshoots in between (measured here: < 1 % velocity, ~9 % acceleration at 200 points)
-    assert np.all(tr.peak(1) <= lim.velocity * 1.02)
-    assert np.all(tr.peak(2) <= lim.acceleration * 1.15)
-    # and it is time-optimal: at least one joint uses most of its velocity or acceleration
-    assert np.max(np.maximum(tr.peak(1) / lim.velocity, tr.peak(2) / lim.acceleration)) > 0.9
+    # toppra's own answer, computed here from its API: chord-length spline path, joint
+    # velocity and acceleration constraints, uniform grid, spline parametrizer, rest to rest
+    ss = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
+    path = toppra.SplineInterpolator(ss / ss[-1], wp)
+    constraints = [
+        toppra.constraint.JointVelocityConstraint(np.stack([-lim.velocity, lim.velocity], axis=1)),
+        toppra.constraint.JointAccelerationConstraint(
+            np.stack([-lim.acceleration, lim.acceleration], axis=1)
+        ),
+    ]
+    algo = toppra.algorithm.TOPPRA(
+        constraints, path, gridpoints=np.linspace(0.0, 1.0, gridpoints), parametrizer="ParametrizeSpline"
+    )
+    ref = algo.compute_trajectory(0.0, 0.0)
+    assert tr.duration == pytest.approx(ref.duration, rel=1e-12)
+    ts = np.linspace(0.0, ref.duration, 301)
+    s = tr.sample(ts)
+    np.testing.assert_allclose(s.q, ref(ts), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(s.qd, ref(ts, 1), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(s.qdd, ref(ts, 2), rtol=0, atol=1e-9)
     with pytest.raises(ValueError, match="velocities"):
         registry.get("toppra").factory(JointTask(wp, velocities=np.ones_like(wp)), lim)
 

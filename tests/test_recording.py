@@ -25,7 +25,6 @@ from trajsim.recording_geometry import body_names, entity_part, xyzw
 from trajsim.results import Event, PlannerResult, PoseReference
 from trajsim.robot_spec import RobotSpec
 from trajsim.sim.controllers import ControllerConfig
-from trajsim.sim.dynamics import inverse_dynamics
 from trajsim.sim.log import SimLog
 from trajsim.sim.robot import Robot, load_robot
 from trajsim.sim.simulate import simulate
@@ -695,11 +694,17 @@ def test_reference_torque_and_path_match_mujoco(robot, run, tmp_path) -> None:
     # 1001 logged samples, thinned to the 1000-sample cap, first and last kept
     assert len(rows) == len(path) == 1000 and rows[0] == 0 and rows[-1] == log.steps - 1
     np.testing.assert_allclose(t, log.t[rows], atol=1e-9)
-    expected = inverse_dynamics(
-        robot, Sample(log.t[rows], log.q_ref[rows], log.qd_ref[rows], log.qdd_ref[rows], ref.qddd[rows])
-    )
-    np.testing.assert_allclose(np.array(tau), expected, rtol=0, atol=1e-9)
+    # mj_inverse itself, one sample at a time on a fresh MjData of the robot's model
     d = mujoco.MjData(robot.model)
+    expected = np.empty((len(rows), robot.dof))
+    for k, r in enumerate(rows):
+        d.qpos[robot.qpos_adr] = log.q_ref[r]
+        d.qvel[robot.dof_adr] = log.qd_ref[r]
+        d.qacc[robot.dof_adr] = log.qdd_ref[r]
+        mujoco.mj_inverse(robot.model, d)
+        expected[k] = d.qfrc_inverse[robot.dof_adr]
+    assert np.abs(expected).max() > 1e-3  # a torque that moves, not a trivially matching zero
+    np.testing.assert_allclose(np.array(tau), expected, rtol=0, atol=1e-9)
     for k in (0, len(rows) // 3, len(rows) - 1):
         d.qpos[robot.qpos_adr] = log.q_ref[rows[k]]
         mujoco.mj_kinematics(robot.model, d)
