@@ -4,6 +4,7 @@ deterministic and keeps going when a planner goes wrong."""
 from __future__ import annotations
 
 import json
+import math
 import re
 import subprocess
 import sys
@@ -12,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from trajsim.cli import main
 from trajsim.reference_io import read_columns
@@ -131,6 +134,11 @@ def test_failed_expectation_exits_1_and_names_it(tmp_path: Path, capsys) -> None
     assert main(["run", str(write(tmp_path, text))]) == 1
     out = capsys.readouterr().out
     assert "FAILED expectation quintic.tracking_rms_rad" in out
+    assert main(["run", str(write(tmp_path, text)), "--quiet"]) == 1  # quiet: on stderr, nothing else
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert len(captured.err.splitlines()) == 1
+    assert captured.err.startswith("FAILED expectation quintic.tracking_rms_rad = ")
 
 
 def test_list_shows_planners_robots_and_scenarios(capsys) -> None:
@@ -293,3 +301,30 @@ def test_plan_refuses_a_rate_whose_samples_would_not_fit(tmp_path: Path, capsys,
 def test_list_scenarios_in_a_missing_folder_is_an_error(tmp_path: Path, capsys) -> None:
     assert main(["list", "scenarios", "--dir", str(tmp_path / "nope")]) == 2
     assert "--dir: is not a directory" in capsys.readouterr().err
+
+
+@settings(max_examples=200, deadline=None)
+@given(duration=st.floats(0.01, 50.0), rate=st.sampled_from([1.0, 10.0, 100.0, 250.0, 500.0, 1000.0, 1234.5]))
+def test_plan_samples_from_zero_to_the_end_without_a_near_duplicate(duration: float, rate: float) -> None:
+    """The grid k / rate, ending exactly at the duration; never two samples closer than the grid's rounding.
+
+    A duration of 2.58 s at 100 Hz printed 260 samples, the last two 1.4e-14 s apart.
+    """
+    from trajsim.plan import sample_reference
+    from trajsim.trajectory import PiecewisePolynomial
+
+    move = PiecewisePolynomial([0.0, duration], np.array([[1.0], [0.0]]))
+    t = sample_reference(move, rate).t
+    gaps = np.diff(t)
+    assert t[0] == 0.0 and t[-1] == duration
+    assert np.all(gaps > 1e-9 / rate) and np.all(gaps <= 1.0 / rate * (1 + 1e-9))
+    np.testing.assert_allclose(t[:-1], np.arange(t.size - 1) / rate, rtol=0, atol=1e-12 * duration)
+    assert t.size == math.floor(duration * rate + 1e-9) + 1 + (gaps[-1] < 1.0 / rate * (1 - 1e-9))
+
+
+def test_plan_of_2_58_s_at_100_hz_has_259_samples() -> None:
+    from trajsim.plan import sample_reference
+    from trajsim.trajectory import PiecewisePolynomial
+
+    move = PiecewisePolynomial([0.0, 2.5800000000000143], np.array([[1.0], [0.0]]))
+    assert len(sample_reference(move, 100.0).t) == 259

@@ -93,7 +93,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             write_json(args.json, to_json(outcome))
         if recording is not None and results:
             recording_failed = not _recorded(recording, args.rrd, recording.close, format_markdown(outcome))
-    if not args.quiet:
+    if args.quiet:  # the table says which expectations failed; without it, say so here
+        for failure in failures:
+            print(f"FAILED expectation {one_line(failure)}", file=sys.stderr)
+    else:
         print(format_table(outcome))
         if args.json:
             print(f"wrote {args.json}", file=sys.stderr)

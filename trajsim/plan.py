@@ -73,7 +73,9 @@ def sample_reference(reference: Trajectory | OnlineGenerator, rate_hz: float) ->
         return reference.rollout(1.0 / rate_hz)
     n = int(np.floor(reference.duration * rate_hz + 1e-9)) + 1
     t = np.arange(n) / rate_hz
-    if t[-1] < reference.duration:
+    if reference.duration - t[-1] <= 1e-9 / rate_hz:  # the grid ends at the end, up to rounding
+        t[-1] = reference.duration
+    else:
         t = np.append(t, reference.duration)
     return reference.sample(t)
 
