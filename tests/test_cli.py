@@ -280,14 +280,20 @@ def test_cartesian_dmp_refuses_what_offline_ik_cannot_do(tmp_path: Path, capsys,
     assert len(err.splitlines()) == 1 and f": {field}: " in err and message in err, err
 
 
-@pytest.mark.parametrize("content", [None, "t,q0\n0,0\n"], ids=["missing", "not a recording"])
-def test_view_refuses_what_is_not_a_recording(tmp_path: Path, capsys, content: str | None) -> None:
+@pytest.mark.parametrize(
+    ("content", "said"),
+    [(None, "{path}: file not found"), ("", "{path}: is not a file (a recording is one .rrd file)"),
+     ("t,q0\n0,0\n", "`path` is not a Rerun recording (an .rrd starts with b'RRF'): {path}")],
+    ids=["missing", "a folder", "not a recording"],
+)  # fmt: skip
+def test_view_refuses_what_is_not_a_recording(tmp_path: Path, capsys, content: str | None, said: str) -> None:
     path = tmp_path / "reference.csv"
-    if content is not None:
+    if content == "":
+        path.mkdir()
+    elif content is not None:
         path.write_text(content)
     assert main(["view", str(path)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and err.endswith(str(path)), err
+    assert capsys.readouterr().err.strip() == f"trajsim: error: {said.format(path=path)}"
 
 
 @pytest.mark.parametrize("scenario", [QUICKSTART, CARTESIAN], ids=["joint", "cartesian"])

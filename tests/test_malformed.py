@@ -20,6 +20,7 @@ from datetime import date, datetime, time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
@@ -322,6 +323,36 @@ def test_a_damaged_npz_demonstration_is_one_line(tmp_path: Path, capsys) -> None
     assert main(["validate", str(scenario)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "task.demo" in err and "not a readable .npz archive" in err, err
+    np.savez(demo, t=np.array([0.0, 0.1], dtype=object), q0=np.zeros(2))  # pickled arrays
+    assert main(["validate", str(scenario)]) == 2
+    err = capsys.readouterr().err.strip()
+    said = f"task.demo: {demo}: holds pickled (object) arrays; save float arrays with np.savez"
+    assert err.endswith(said), err
+
+
+@pytest.mark.parametrize(
+    ("waypoints", "field", "said"),
+    [("[[0.0, 0.0], [0.3, 0.2, 0.1]]", "task.waypoints",
+      "must be a list of equal-length lists of numbers: row 1 has 3 numbers, row 0 has 2"),
+     ("[[0.0, 0.0], [0.1, 0.1], [0.3]]", "task.waypoints",
+      "must be a list of equal-length lists of numbers: row 2 has 1 numbers, row 0 has 2")],
+)  # fmt: skip
+def test_a_ragged_waypoint_row_is_named(tmp_path: Path, waypoints: str, field: str, said: str) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(VALID.replace("waypoints = [[0.0, 0.0], [0.3, 0.2]]", f"waypoints = {waypoints}"))
+    code, lines = answer(["validate", str(path)])
+    assert (code, lines) == (2, [f"trajsim: error: {path}: {field}: {said}"])
+
+
+def test_a_zero_quaternion_names_its_row(tmp_path: Path) -> None:
+    path = tmp_path / "s.toml"
+    two = "[[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], [0.0, 0.01, 0.0, 1.0, 0.0, 0.0, 0.0]]"
+    three = two[:-1] + ", [0.0, 0.02, 0.0, 0, 0, 0, 0]]"
+    text = CARTESIAN.format(site="ee").replace(f"waypoints = {two}", f"waypoints = {three}")
+    path.write_text(text.replace("times = [0.0, 0.1]", "times = [0.0, 0.1, 0.2]"))
+    code, lines = answer(["validate", str(path)])
+    why = "has a zero quaternion (qw, qx, qy, qz all 0): no orientation"
+    assert (code, lines) == (2, [f"trajsim: error: {path}: task.waypoints[2]: {why}"])
 
 
 def test_malformed_demonstrations_are_one_short_line(tmp_path: Path) -> None:

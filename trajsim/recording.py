@@ -304,8 +304,10 @@ def has_display() -> bool:
 def view(path: str | Path) -> int:
     """Open the recording in the Rerun viewer; without a display, say how to view it. Returns an exit code."""
     path = Path(path)
+    if not path.exists():
+        raise ValueError(f"{path}: file not found")
     if not path.is_file():
-        raise ValueError(f"`path` is not a recording file: {path}")
+        raise ValueError(f"{path}: is not a file (a recording is one .rrd file)")
     with path.open("rb") as f:
         if not f.read(len(RRD_MAGIC)) == RRD_MAGIC:  # checked here: the viewer's own error is a window
             raise ValueError(f"`path` is not a Rerun recording (an .rrd starts with {RRD_MAGIC!r}): {path}")

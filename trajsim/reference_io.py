@@ -59,6 +59,10 @@ def read_columns(path: str | Path) -> dict[str, np.ndarray]:
                 return {k: np.asarray(npz[k], dtype=float) for k in npz.files}
         except (OSError, zipfile.BadZipFile) as exc:  # not a zip archive, or a damaged one
             raise ValueError(f"not a readable .npz archive: {exc}") from None
+        except ValueError as exc:  # numpy refuses pickled (object) arrays: say it in our words
+            if "allow_pickle" not in str(exc):
+                raise
+            raise ValueError("holds pickled (object) arrays; save float arrays with np.savez") from None
     if path.suffix != ".csv":
         raise ValueError("a demonstration must be a .csv or .npz file")
     with path.open(encoding="utf-8") as fh:

@@ -265,8 +265,10 @@ def _task(r: TableReader) -> TaskConfig:
         if waypoints.shape[1] != 7:
             n = waypoints.shape[1]
             raise r.err("waypoints", f"cartesian rows are [x, y, z, qw, qx, qy, qz], got {n} numbers")
-        if np.any(np.linalg.norm(waypoints[:, 3:], axis=1) < 1e-9):
-            raise r.err("waypoints", "has a zero quaternion")
+        zero = np.flatnonzero(np.linalg.norm(waypoints[:, 3:], axis=1) < 1e-9)
+        if zero.size:
+            why = "has a zero quaternion (qw, qx, qy, qz all 0): no orientation"
+            raise r.err(f"waypoints[{int(zero[0])}]", why)
     times = r.array("times", 1)
     if times is not None:
         if times.shape[0] != waypoints.shape[0]:

@@ -95,6 +95,19 @@ class TableReader:
         return self.number(key, nonnegative=nonnegative)
 
 
+def _ragged_row(value: Any, ndim: int) -> str:
+    """For a list of lists whose rows differ in length: which row first, against the first row's length."""
+    if ndim != 2 or not isinstance(value, list) or not value:
+        return ""
+    if not all(isinstance(row, list) for row in value):
+        return ""
+    n = len(value[0])
+    for i, row in enumerate(value):
+        if len(row) != n:
+            return f": row {i} has {len(row)} numbers, row 0 has {n}"
+    return ""
+
+
 def as_array(value: Any, ndim: int, err) -> np.ndarray:
     """A finite float array of `ndim` dimensions from TOML lists, else `err(message)`."""
     try:
@@ -103,10 +116,10 @@ def as_array(value: Any, ndim: int, err) -> np.ndarray:
         raise err("has a number too large for a float") from None
     except (TypeError, ValueError):
         kind = "a list" if ndim == 1 else "a list of equal-length lists"
-        raise err(f"must be {kind} of numbers") from None
+        raise err(f"must be {kind} of numbers{_ragged_row(value, ndim)}") from None
     if isinstance(value, bool) or arr.ndim != ndim:
         shape = "a list of numbers" if ndim == 1 else "a list of equal-length lists of numbers"
-        raise err(f"must be {shape}")
+        raise err(f"must be {shape}{_ragged_row(value, ndim)}")
     if not np.all(np.isfinite(arr)):
         raise err("must be finite (no nan or inf)")
     return arr
