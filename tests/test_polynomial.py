@@ -25,8 +25,9 @@ def _boundary_task(rng: np.random.Generator, T: float, dof: int = 3) -> JointTas
     as a physical motion's do, so that the path stays O(1) rad for long durations."""
     wp = rng.uniform(-2, 2, size=(2, dof))
     slow = min(1.0, 1.0 / T)
-    return JointTask(wp, [0.0, T], rng.uniform(-1, 1, (2, dof)) * 0.5 * slow,
-                     rng.uniform(-1, 1, (2, dof)) * 0.3 * slow**2)
+    return JointTask(
+        wp, [0.0, T], rng.uniform(-1, 1, (2, dof)) * 0.5 * slow, rng.uniform(-1, 1, (2, dof)) * 0.3 * slow**2
+    )
 
 
 @pytest.mark.parametrize("kind", list(P2P))
@@ -49,8 +50,11 @@ def test_point_to_point_boundary_conditions(kind: str, T: float) -> None:
 def test_rest_to_rest_shapes_match_the_textbook() -> None:
     """Independent closed forms in s = t/T (cubic, quintic, septic smoothstep polynomials)."""
     s = np.linspace(0, 1, 101)
-    shapes = {"cubic": 3 * s**2 - 2 * s**3, "quintic": 10 * s**3 - 15 * s**4 + 6 * s**5,
-              "septic": 35 * s**4 - 84 * s**5 + 70 * s**6 - 20 * s**7}
+    shapes = {
+        "cubic": 3 * s**2 - 2 * s**3,
+        "quintic": 10 * s**3 - 15 * s**4 + 6 * s**5,
+        "septic": 35 * s**4 - 84 * s**5 + 70 * s**6 - 20 * s**7,
+    }
     task = JointTask([[0.0, 1.0], [2.0, -1.0]], [0.0, 4.0])
     for kind, shape in shapes.items():
         q = _plan(kind, task).sample(4.0 * s).q
@@ -84,8 +88,12 @@ def test_point_to_point_input_errors() -> None:
 
 
 @settings(max_examples=40, deadline=None)
-@given(kind=st.sampled_from(list(P2P)), seed=st.integers(0, 2**32 - 1),
-       T=st.floats(0.05, 1e4), dof=st.integers(1, 7))
+@given(
+    kind=st.sampled_from(list(P2P)),
+    seed=st.integers(0, 2**32 - 1),
+    T=st.floats(0.05, 1e4),
+    dof=st.integers(1, 7),
+)
 def test_point_to_point_property(kind: str, seed: int, T: float, dof: int) -> None:
     task = _boundary_task(np.random.default_rng(seed), T, dof)
     s = _plan(kind, task).sample([0.0, T])
@@ -144,6 +152,42 @@ def test_via_cubic_heuristic_velocities() -> None:
     assert_continuous(traj, 1)
 
 
+@pytest.mark.parametrize("kind", ["via_cubic", "via_quintic"])
+def test_heuristic_velocity_is_zero_next_to_a_flat_segment(kind: str) -> None:
+    """B&M 4.11 with a zero slope: waypoints 0, 1, 1, 2 (and the mirror, -0, -2, -2, -4, in a second
+    joint) give via velocities 0 at the repeated waypoints, so the arm holds still between them."""
+    wp = np.array([0.0, 1.0, 1.0, 2.0])[:, None] * [1.0, -2.0]
+    task = JointTask(wp, [0.0, 1.0, 2.0, 3.0])
+    traj = _plan(kind, task)
+    s = traj.sample(task.times)
+    np.testing.assert_allclose(s.q, wp, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(s.qd, 0.0, rtol=0, atol=1e-12)
+    flat = traj.sample(np.linspace(1.0, 2.0, 1001))
+    np.testing.assert_allclose(flat.q, np.broadcast_to(wp[1], flat.q.shape), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(flat.qd, 0.0, rtol=0, atol=1e-12)
+    # (at t = 2 sample takes the next piece, whose cubic acceleration may jump)
+    np.testing.assert_allclose(flat.qdd[:-1], 0.0, rtol=0, atol=1e-12)
+    assert_continuous(traj, 1)
+
+
+@settings(max_examples=30, deadline=None)
+@given(task=joint_tasks(min_points=3), kind=st.sampled_from(["via_cubic", "via_quintic"]),
+       data=st.data())  # fmt: skip
+def test_heuristic_holds_still_on_any_repeated_waypoint(task: JointTask, kind: str, data) -> None:
+    """Any waypoint repeated (all joints): zero velocity at both copies, constant q between them."""
+    n = task.waypoints.shape[0]
+    i = data.draw(st.integers(0, n - 2), label="repeated index")
+    wp = task.waypoints.copy()
+    wp[i + 1] = wp[i]
+    task = JointTask(wp, task.times)
+    traj = _plan(kind, task)
+    t = task.times
+    np.testing.assert_allclose(traj.sample(t[[i, i + 1]]).qd, 0.0, rtol=0, atol=1e-12)
+    flat = traj.sample(np.linspace(t[i], t[i + 1], 201))
+    np.testing.assert_allclose(flat.q, np.broadcast_to(wp[i], flat.q.shape), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(traj.sample(t).q, wp, rtol=0, atol=1e-9)
+
+
 def test_via_quintic_is_c2_through_every_point() -> None:
     rng = np.random.default_rng(4)
     for vmode in ("given", "heuristic"):
@@ -178,8 +222,11 @@ def test_via_input_errors() -> None:
 
 
 @settings(max_examples=30, deadline=None)
-@given(task=joint_tasks(), kind=st.sampled_from(["via_cubic", "via_quintic"]),
-       mode=st.sampled_from(["heuristic", "continuous"]))
+@given(
+    task=joint_tasks(),
+    kind=st.sampled_from(["via_cubic", "via_quintic"]),
+    mode=st.sampled_from(["heuristic", "continuous"]),
+)
 def test_via_property_interpolates_at_rest_ends(task: JointTask, kind: str, mode: str) -> None:
     options = {"velocities": mode} if kind == "via_cubic" else {}
     traj = _plan(kind, task, **options)

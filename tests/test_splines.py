@@ -1,13 +1,16 @@
-"""cubic_spline against scipy, B-spline approximation and its report, the lecture's Bezier construction."""
+"""cubic_spline by its defining conditions, B-spline fits and their report, the lecture's Bezier."""
 
 from __future__ import annotations
+
+import itertools
 
 import numpy as np
 import pytest
 from _poly_helpers import assert_continuous, assert_derivatives_match_fd, joint_tasks
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.interpolate import BSpline, CubicSpline, make_lsq_spline
+from scipy.integrate import quad
+from scipy.interpolate import BSpline
 from scipy.optimize import minimize
 
 from trajsim.limits import JointLimits
@@ -29,23 +32,40 @@ def _random_task(rng: np.random.Generator, n: int = 12, dof: int = 4, T: float =
 
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), bc=st.sampled_from(["natural", "clamped", "not-a-knot", "periodic"]))
-def test_cubic_spline_equals_scipy(seed: int, bc: str) -> None:
+def test_cubic_spline_meets_its_defining_conditions(seed: int, bc: str) -> None:
+    """A piecewise cubic through the waypoints, C2, and the two end conditions of `bc`, all
+    evaluated on the result. Together these determine the spline uniquely."""
     rng = np.random.default_rng(seed)
     task = _random_task(rng)
     wp = task.waypoints.copy()
     if bc == "periodic":
         wp[-1] = wp[0]
         task = JointTask(wp, task.times, task.velocities)
-    scipy_bc = ((1, task.velocities[0]), (1, task.velocities[-1])) if bc == "clamped" else bc
-    ref = CubicSpline(task.times, wp, bc_type=scipy_bc)
     traj = _plan("cubic_spline", task, bc=bc)
-    t = np.linspace(0, task.times[-1], 1001)
-    s = traj.sample(t)
-    for order, name in enumerate(("q", "qd", "qdd", "qddd")):
-        # the jerk jumps at t = T, where a periodic CubicSpline wraps round to its first piece
-        n = -1 if order == 3 else None
-        np.testing.assert_allclose(getattr(s, name)[:n], ref(t[:n], order), rtol=0, atol=1e-9)
+    t, T = task.times, task.times[-1]
+    assert traj.degree <= 3
+    np.testing.assert_array_equal(traj.breakpoints, t)
+    np.testing.assert_allclose(traj.sample(t).q, wp, rtol=0, atol=1e-9)
     assert_continuous(traj, 2)
+    ends = traj.sample([0.0, T])
+    scale = [1.0 + np.abs(traj.peak(order)).max() for order in range(4)]
+    if bc == "clamped":
+        np.testing.assert_allclose(ends.qd, task.velocities[[0, -1]], rtol=0, atol=1e-9 * scale[1])
+    elif bc == "natural":
+        np.testing.assert_allclose(ends.qdd, 0.0, rtol=0, atol=1e-9 * scale[2])
+    elif bc == "periodic":
+        for order in range(3):
+            d = ends.derivative(order)
+            np.testing.assert_allclose(d[0], d[1], rtol=0, atol=1e-9 * scale[order])
+    else:
+        # not-a-knot: the jerk (constant on each piece) does not jump at t_1 and t_{N-2}, so the
+        # first two and the last two pieces are one cubic each; elsewhere it does jump.
+        eps = 1e-3 * np.diff(t).min()
+        jerk = {i: traj.sample([t[i] - eps, t[i] + eps]).qddd for i in (1, 2, t.size - 2)}
+        for i in (1, t.size - 2):
+            np.testing.assert_allclose(jerk[i][0], jerk[i][1], rtol=0, atol=1e-8 * scale[3])
+        assert np.abs(jerk[2][0] - jerk[2][1]).max() > 1e-6 * scale[3]
+    assert_derivatives_match_fd(traj, rng)
 
 
 def test_cubic_spline_boundary_conditions_evaluated() -> None:
@@ -70,7 +90,7 @@ def test_cubic_spline_errors() -> None:
         _plan("cubic_spline", JointTask(task.waypoints))
 
 
-def test_bspline_least_squares_matches_scipy_and_reports_error() -> None:
+def test_bspline_least_squares_solves_the_normal_equations_and_reports_error() -> None:
     rng = np.random.default_rng(9)
     t = np.linspace(0, 5, 40)
     clean = np.stack([np.sin(t), np.cos(0.7 * t), 0.3 * t], axis=1)
@@ -84,12 +104,21 @@ def test_bspline_least_squares_matches_scipy_and_reports_error() -> None:
     # An approximation: close to the clean curve, not through the noisy points.
     assert 0.005 < report.rms_distance_rad < 0.06
     assert np.abs(traj.sample(t).q - clean).max() < 0.05
-    # Independent reference: scipy's least-squares fit on the same knots (read back from
-    # our breakpoints, which are the distinct knots) is the same spline.
-    knots = np.concatenate([[0.0] * 3, traj.breakpoints, [5.0] * 3])
-    lsq = make_lsq_spline(t, task.waypoints, knots, k=3)
-    np.testing.assert_allclose(traj.sample(t).q, lsq(t), atol=1e-9)
+    # The fit is a cubic spline on its knots (read back from our breakpoints, the distinct
+    # knots): B-spline coefficients reproduce it on a dense grid ...
+    knots = _knots(traj, 3)
+    dense = np.linspace(0.0, 5.0, 501)
+    B_dense = BSpline.design_matrix(dense, knots, 3).toarray()
+    c = np.linalg.lstsq(B_dense, traj(dense), rcond=None)[0]
+    assert c.shape[0] == 10
+    np.testing.assert_allclose(B_dense @ c, traj(dense), rtol=0, atol=1e-9)
     assert_continuous(traj, 2)
+    # ... and those coefficients solve the least-squares normal equations B'(B c - W) = 0,
+    # B the design matrix at the data sites: the residual is orthogonal to every basis spline.
+    B = BSpline.design_matrix(t, knots, 3).toarray()
+    residual = B @ c - task.waypoints
+    assert np.abs(residual).max() > 1e-2  # not interpolating, so the condition is not trivial
+    np.testing.assert_allclose(B.T @ residual, 0.0, rtol=0, atol=1e-9)
     # As many coefficients as points: the fit interpolates.
     interpolant = bspline_fit(task, control_points=40, rest_ends=False)[1]
     np.testing.assert_allclose(interpolant.max_distance_rad, 0.0, atol=1e-9)
@@ -142,8 +171,34 @@ def test_bezier_equals_uniform_cubic_bspline_of_the_polygon() -> None:
 
 
 @settings(max_examples=30, deadline=None)
-@given(task=joint_tasks(min_points=2),
-       kind=st.sampled_from(["cubic_spline", "bezier", "bspline", "bspline_smooth"]))
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(2, 8), dof=st.integers(1, 4))
+def test_bezier_meets_given_end_velocities(seed: int, n: int, dof: int) -> None:
+    """Nonzero end velocities: evaluated at t = 0 and T, and by one-sided differences of q there."""
+    rng = np.random.default_rng(seed)
+    t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.2, 2.0, n - 1))])
+    v = rng.uniform(-1.0, 1.0, (n, dof))
+    v[[0, -1]] = rng.choice([-1.0, 1.0], (2, dof)) * rng.uniform(0.3, 1.5, (2, dof))  # |v| >= 0.3
+    task = JointTask(rng.uniform(-2, 2, (n, dof)), t, v)
+    traj = _plan("bezier", task)
+    T = t[-1]
+    ends = traj.sample([0.0, T])
+    np.testing.assert_allclose(ends.q, task.waypoints[[0, -1]], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ends.qd, v[[0, -1]], rtol=0, atol=1e-9)
+    # Second-order one-sided differences of the position alone, into the trajectory at each end.
+    h = 1e-4 * np.diff(t).min()
+    for end, sign, row in ((0.0, 1.0, 0), (T, -1.0, -1)):
+        q0, q1, q2 = traj.sample([end, end + sign * h, end + sign * 2 * h]).q
+        fd = sign * (-3.0 * q0 + 4.0 * q1 - q2) / (2.0 * h)
+        np.testing.assert_allclose(fd, v[row], rtol=0, atol=1e-6 * (1.0 + traj.peak(3).max()))
+    assert_continuous(traj, 1, rtol=1e-8)
+    assert_derivatives_match_fd(traj, rng)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    task=joint_tasks(min_points=2),
+    kind=st.sampled_from(["cubic_spline", "bezier", "bspline", "bspline_smooth"]),
+)
 def test_spline_property(task: JointTask, kind: str) -> None:
     n = task.waypoints.shape[0]
     if kind.startswith("bspline"):
@@ -286,9 +341,76 @@ def test_bspline_rest_ends_smoothing_meets_s_and_is_least_jerk() -> None:
     np.testing.assert_allclose(fits[1].sample(tt).q[:, 0], basis(tt) @ res.x, atol=1e-4 * scale)
 
 
+def _jerk_gram_quad(knots: np.ndarray, k: int) -> np.ndarray:
+    """G_ij = integral of B_i^(3) B_j^(3) over the knot range, span by span, by scipy.integrate.quad."""
+    m = knots.size - k - 1
+    jerk = [BSpline(knots, np.eye(m)[i], k).derivative(3) for i in range(m)]
+    G = np.zeros((m, m))
+    x = np.unique(knots)
+    for a, b in itertools.pairwise(x):
+        live = [i for i in range(m) if knots[i] <= a and b <= knots[i + k + 1]]  # B_i's support
+        for i in live:
+            for j in (j for j in live if j >= i):
+                G[i, j] += quad(
+                    lambda u, i=i, j=j: jerk[i](u) * jerk[j](u), a, b, epsabs=1e-10, epsrel=1e-12
+                )[0]
+                G[j, i] = G[i, j]
+    return G
+
+
+def _isj_quad(jerk, x: np.ndarray) -> float:
+    """Integrated squared jerk, `jerk(u)` the jerk vector, by scipy.integrate.quad on each piece of x."""
+    return sum(
+        quad(lambda u: float(np.sum(np.asarray(jerk(u)) ** 2)), a, b, epsabs=1e-10, epsrel=1e-12)[0]
+        for a, b in itertools.pairwise(x)
+    )
+
+
+@pytest.mark.parametrize("degree", [4, 5])
+def test_bspline_rest_ends_smoothing_is_least_jerk_at_high_degree(degree: int) -> None:
+    """As the degree-3 SLSQP check above, at degrees 4 and 5, where the squared jerk is a
+    polynomial of degree 2 and 4 per span and so a low-order quadrature would not be exact.
+    The reference integrates it with scipy.integrate.quad."""
+    k = degree
+    rng = np.random.default_rng(22)
+    task = _noisy_task(rng, 14, 1, sigma=0.03)
+    w, t = task.waypoints, task.times
+    unpenalised = bspline_fit(task, degree=k, control_points=14)[0]
+    s = 2.0 * np.sum((unpenalised.sample(t).q - w) ** 2)
+    fit = bspline_fit(task, degree=k, smoothing=s)[0]
+    np.testing.assert_allclose(np.sum((fit.sample(t).q - w) ** 2), s, rtol=1e-6)
+    knots = _knots(fit, k)
+    basis, A, b = _rest_constraints(knots, k, w, 3)
+    B, G = basis(t), _jerk_gram_quad(knots, k)
+    start = np.linalg.lstsq(B, w[:, 0], rcond=None)[0]
+    constraints = [
+        {"type": "eq", "fun": lambda c: A @ c - b[:, 0], "jac": lambda c: A},
+        {
+            "type": "ineq",
+            "fun": lambda c: s - np.sum((B @ c - w[:, 0]) ** 2),
+            "jac": lambda c: -2.0 * (B @ c - w[:, 0]) @ B,
+        },
+    ]
+    res = minimize(lambda c: c @ G @ c, start, jac=lambda c: 2.0 * G @ c, method="SLSQP",
+                   constraints=constraints, options={"ftol": 1e-12, "maxiter": 500})  # fmt: skip
+    assert res.success, res.message
+    isj = _isj_quad(lambda u: fit.sample([u]).qddd, fit.breakpoints)
+    # the Gram reproduces the directly integrated jerk of the optimiser's spline
+    optimum = BSpline(knots, res.x, k).derivative(3)
+    np.testing.assert_allclose(_isj_quad(lambda u: optimum(u), fit.breakpoints), res.fun, rtol=1e-9)
+    assert isj <= res.fun * (1 + 1e-6)
+    tt = np.linspace(0.0, t[-1], 301)
+    np.testing.assert_allclose(fit.sample(tt).q[:, 0], basis(tt) @ res.x, atol=1e-4 * np.abs(w).max())
+
+
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), n=st.integers(7, 40), dof=st.integers(1, 4),
-       degree=st.integers(1, 5), variant=st.sampled_from(["control_points", "smoothing", "default"]))
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(7, 40),
+    dof=st.integers(1, 4),
+    degree=st.integers(1, 5),
+    variant=st.sampled_from(["control_points", "smoothing", "default"]),
+)
 def test_bspline_rest_ends_property(seed: int, n: int, dof: int, degree: int, variant: str) -> None:
     """Random noisy data: exact end waypoints, as many zero end derivatives as the degree allows."""
     rng = np.random.default_rng(seed)
