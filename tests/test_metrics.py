@@ -264,6 +264,7 @@ DESIGN_KEYS = {
     "ee_orientation_rms_rad", "peak_jerk_ref_rad_s3", "peak_jerk_sim_rad_s3", "isj_ref", "ldlj_ref",
     "sim_steps_per_s", "violations",
 }  # fmt: skip
+EXTENSION_KEYS = {"torque_saturated_s"}  # trajsim's own, beyond DESIGN.md's (extend freely)
 DESIGN_KINDS = {"position", "velocity", "acceleration", "jerk", "torque"}
 DESIGN_FIELDS = {"samples", "time_s", "worst_excess", "worst_ratio"}
 
@@ -283,7 +284,7 @@ def _held_after(s: Sample, T: float) -> Sample:
 
 
 def _check_shape(m: dict) -> None:
-    assert set(m) == DESIGN_KEYS
+    assert set(m) == DESIGN_KEYS | EXTENSION_KEYS
     assert set(m["violations"]) == {"reference", "simulation"}
     for side in m["violations"].values():
         assert set(side) == DESIGN_KINDS
@@ -357,7 +358,7 @@ def test_compute_metrics_at_rest_is_nan_free() -> None:
 
 
 def test_lower_is_better_and_units() -> None:
-    assert set(METRIC_UNITS) == DESIGN_KEYS - {"violations"}
+    assert set(METRIC_UNITS) == (DESIGN_KEYS | EXTENSION_KEYS) - {"violations"}
     # The scenario parser keeps its own copy of the names for `[expect]`: they must agree.
     assert scenario.METRIC_KEYS == METRIC_KEYS and scenario.VIOLATION_FIELDS == VIOLATION_FIELDS
     assert not lower_is_better("ldlj_ref") and not lower_is_better("sim_steps_per_s")
@@ -498,3 +499,18 @@ def test_with_steps_places_a_step_at_its_nearest_sample(offset, dt, size) -> Non
     # ...and one of 1e-12 of it is rounding of a continuous derivative, left out.
     _, rounding = with_steps(t, z, z, [at, t[15]], [[0.0], [0.0]], [[size], [scale * 1e-12]])
     assert np.flatnonzero(rounding[:, 0]).tolist() == [10]
+
+
+def test_saturated_time_is_the_time_at_the_limit() -> None:
+    from trajsim.metrics import saturated_time
+
+    t = np.arange(11) * 0.1
+    tau = np.zeros((11, 2))
+    tau[3:6, 0] = 50.0  # three samples at joint 0's limit
+    tau[5:8, 1] = -20.0  # three at joint 1's, one of them shared: five samples in all
+    assert saturated_time(t, tau, [50.0, 20.0]) == pytest.approx(0.5)
+    assert saturated_time(t, tau * (1 - 1e-6), [50.0, 20.0]) == 0.0  # near is not at
+    assert saturated_time(t, tau * (1 - 1e-12), [50.0, 20.0]) == pytest.approx(0.5)  # rounding is at
+    assert saturated_time(t, tau, [np.inf, np.inf]) == 0.0  # unlimited never saturates
+    tau[0, 0] = 50.0  # an end sample stands for half a step
+    assert saturated_time(t, tau, [50.0, 20.0]) == pytest.approx(0.55)

@@ -153,3 +153,48 @@ def test_expectations_of_unmeasured_and_unselected_planners() -> None:
     assert check_expectations(expect, {"p": measured}) == [
         "p.violations.simulation.torque.samples = 3 exceeds max 0"
     ]
+
+
+FAST = """
+name = "too fast for the motors"
+[robot]
+model = "planar2"
+[sim]
+timestep = 0.002
+settle = 0.1
+[controller]
+kind = "computed_torque"
+[task]
+waypoints = [[0.0, 0.0], [1.5, 0.0]]
+times = [0.0, 0.3]
+[[planners]]
+kind = "quintic"
+"""
+
+
+def test_torque_saturation_is_measured_where_mujoco_clamped_the_torque(tmp_path: Path) -> None:
+    """The applied torque cannot exceed the limit (MuJoCo clamps it), so its saturation is the metric.
+
+    Checked against the model MuJoCo ran: the samples at which a joint's applied
+    torque equals its actuator's force range, read from the MjModel.
+    """
+
+    from trajsim.report import format_table
+
+    path = tmp_path / "fast.toml"
+    path.write_text(FAST)
+    robot, result = run_scenario(load_scenario(path))
+    r = result.planners["quintic"]
+    log, m = r.log, r.metrics
+    model = robot.model
+    bound = np.array([model.jnt_actfrcrange[model.joint(j).id][1] for j in robot.spec.joint_names])
+    if not np.all(bound > 0):  # the motor's own ctrlrange bounds it instead
+        bound = np.abs(model.actuator_ctrlrange[:, 1] * model.actuator_gear[:, 0])
+    at = np.any(np.abs(log.tau) >= bound * (1 - 1e-12), axis=1)
+    assert at.sum() > 10  # the quintic asks ~4x joint 1's 50 N m: it saturates for a while
+    dt = log.t[1] - log.t[0]
+    interior = at[1:-1].sum() + 0.5 * (at[0] + at[-1])
+    assert m["torque_saturated_s"] == pytest.approx(interior * dt, rel=1e-9)
+    assert m["violations"]["simulation"]["torque"]["samples"] == 0  # never over: clamped
+    assert m["violations"]["reference"]["torque"]["samples"] > 0  # the reference asked for more
+    assert f"τ sat {m['torque_saturated_s']:.3g}s" in format_table(result)

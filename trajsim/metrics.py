@@ -18,7 +18,7 @@ import numpy as np
 from trajsim._arrays import finite, same_shape
 from trajsim.limits import KINDS, JointLimits
 from trajsim.smoothness import isj, ldlj, peak_jerk, sim_jerk, with_steps
-from trajsim.violations import limit_violations, sample_durations, violations
+from trajsim.violations import limit_violations, sample_durations, saturated_time, violations
 
 if TYPE_CHECKING:
     from trajsim.results import PoseReference
@@ -38,6 +38,7 @@ __all__ = [
     "lower_is_better",
     "peak_jerk",
     "sample_durations",
+    "saturated_time",
     "sim_jerk",
     "tracking",
     "violations",
@@ -56,8 +57,11 @@ METRIC_UNITS: dict[str, str] = {
     "isj_ref": "rad^2/s^5",
     "ldlj_ref": "1",
     "sim_steps_per_s": "1/s",
+    "torque_saturated_s": "s",
 }
-"""Unit of each scalar metric, in DESIGN.md's JSON order ("1": dimensionless)."""
+"""Unit of each scalar metric, in DESIGN.md's JSON order ("1": dimensionless), then trajsim's
+extension: `torque_saturated_s`, the simulated time with a joint's applied torque at its limit
+(`violations.simulation.torque` cannot see it: the applied torque is clamped, never over)."""
 
 METRIC_KEYS: tuple[str, ...] = tuple(METRIC_UNITS)
 """The scalar keys of `compute_metrics`' result, in order; it also has "violations"."""
@@ -218,4 +222,5 @@ def compute_metrics(
         "reference": limit_violations(rt, *ref_kinds, limits, exact),
         "simulation": limit_violations(t, log.q, log.qd, log.qdd, jerk_sim, log.tau, limits),
     }
+    metrics["torque_saturated_s"] = saturated_time(t, log.tau, limits.torque)
     return metrics

@@ -82,7 +82,11 @@ def write_json(path: str | Path, document: Any) -> Path:
 
 
 def violation_summary(metrics: dict[str, Any] | None, which: str) -> str:
-    """Compact violations: e.g. "v+12% j+3%" (kind letter, worst excess over the limit), or "-"."""
+    """Compact violations: e.g. "v+12% j+3%" (kind letter, worst excess over the limit), or "-".
+
+    The simulation's applied torque is clamped, never over: its saturation is
+    shown instead, as "τ sat 0.12s" (time at the limit).
+    """
     if not metrics:
         return ""
     parts = []
@@ -91,6 +95,9 @@ def violation_summary(metrics: dict[str, Any] | None, which: str) -> str:
         if entry and entry.get("samples"):
             ratio = entry.get("worst_ratio")
             parts.append(f"{letter}+{100 * ratio:.3g}%" if ratio is not None else letter)
+    saturated = metrics.get("torque_saturated_s") if which == "simulation" else None
+    if saturated:
+        parts.append(f"τ sat {saturated:.3g}s")
     return " ".join(parts) or "-"
 
 
@@ -143,7 +150,7 @@ def format_table(result: ScenarioResult) -> str:
         out.append(f"  FAILED expectation {failure}")
     out.append(
         "  over: limit exceeded (p position, v velocity, a acceleration, j jerk, τ torque) "
-        "by its worst excess"
+        "by its worst excess; τ sat: time the applied torque sat at its limit"
     )
     return "\n".join(out)
 

@@ -279,7 +279,10 @@ def statistics(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
 
 def summary_table(stats: dict[str, Any]) -> str:
     """A terminal table: status counts and median / p95 / worst of the main metrics."""
-    shown = ("tracking_rms_rad", "peak_jerk_ref_rad_s3", "viol_simulation_torque_samples")
+    # What the reference asks of the motors beyond their limits, and how long the arm then saturates.
+    shown = (
+        "tracking_rms_rad", "peak_jerk_ref_rad_s3", "viol_reference_torque_samples", "torque_saturated_s"
+    )  # fmt: skip
     head = f"{'planner':14s} {'ok':>4s} {'div':>4s} {'fail':>4s}"
     for key in shown:
         head += f"  {key + ' med/p95/worst (trial)':>44s}"

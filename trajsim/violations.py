@@ -100,6 +100,26 @@ def violations(
     }
 
 
+SATURATION_TOLERANCE = 1e-9
+"""Relative distance to a torque limit within which an applied torque counts as saturated."""
+
+
+def saturated_time(t: Any, tau: Any, limit: Any) -> float:
+    """Time (s) during which any joint's applied torque sits at its limit |tau| = limit (saturated).
+
+    The simulation clamps what the controller asks for to the limit, so its
+    torque never exceeds it (`violations` reads none); reaching it is the
+    event that matters: the controller asked for more than the motor has.
+    Infinite limits never saturate. Each sample stands for its Voronoi cell
+    (`sample_durations`), as in `violations`.
+    """
+    x = finite("tau", tau, 2)
+    t = times(t, x.shape[0])
+    bound = _bounds("limit", limit, x.shape[1])
+    at = np.any(np.abs(x) >= bound * (1.0 - SATURATION_TOLERANCE), axis=1)  # |x| >= inf: never
+    return float(sample_durations(t)[at].sum())
+
+
 def limit_violations(
     t: Any,
     q: Any,
