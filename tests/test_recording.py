@@ -731,3 +731,29 @@ def test_time_column_rounds_to_nanoseconds() -> None:
     t = np.arange(2001) * 1e-3
     nanos = time_column(t).as_arrow_array().cast(pa.int64()).to_numpy()
     assert np.array_equal(nanos, np.arange(2001) * 1_000_000)  # Rerun's own conversion truncates some
+
+
+def test_jerk_plots_show_what_the_table_measures(tmp_path) -> None:
+    """A cubic stops with an acceleration step: the table counts it as jerk Δa/Δt, in the reference
+    and in the simulation that follows it; the recording's jerk plots must show the same peaks."""
+    from trajsim.run import run_scenario
+    from trajsim.scenario import load_scenario
+
+    scenario = tmp_path / "cubic.toml"
+    scenario.write_text(
+        'name = "cubic"\n[robot]\nmodel = "planar2"\n[sim]\ntimestep = 0.002\nsettle = 0.1\n'
+        '[task]\nwaypoints = [[0.0, 0.0], [0.4, 0.2]]\ntimes = [0.0, 0.5]\n[[planners]]\nkind = "cubic"\n'
+    )
+    robot, result = run_scenario(load_scenario(scenario))
+    metrics = result.planners["cubic"].metrics
+    path = recording.write_recording(tmp_path / "r.rrd", scenario_name="cubic", robot=robot,
+                                     results=list(result.planners.values()))  # fmt: skip
+    data = _read(path)
+    for which, key in (("ref", "peak_jerk_ref_rad_s3"), ("actual", "peak_jerk_sim_rad_s3")):
+        _, rows = _column(data[f"/cubic/joints/jerk/{which}"], "Scalars:scalars")
+        peak = float(np.max(np.abs(np.array(rows))))
+        assert peak == pytest.approx(metrics[key], rel=1e-9), which
+    # At the stop sample: the step Δa = 6 h / T^2 of joint 0 over one 2 ms step, plus the
+    # polynomial's own jerk there, -12 h / T^3 (q = h (3 s^2 - 2 s^3), s = t / T).
+    h, T, dt = 0.4, 0.5, 0.002
+    assert metrics["peak_jerk_ref_rad_s3"] == pytest.approx(6 * h / T**2 / dt - 12 * h / T**3, rel=1e-9)

@@ -37,6 +37,7 @@ __all__ = [
     "limit_violations",
     "lower_is_better",
     "peak_jerk",
+    "reference_as_met",
     "sample_durations",
     "saturated_time",
     "sim_jerk",
@@ -141,6 +142,24 @@ def _number(x: Any) -> float | None:
     return float(x) if x is not None and math.isfinite(float(x)) else None
 
 
+def reference_as_met(
+    reference: Sample, steps: tuple[np.ndarray, np.ndarray, np.ndarray] | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The reference's acceleration and jerk (T, dof) as the metrics measure them: `with_steps`.
+
+    `steps` as in `compute_metrics` (None: the exact derivatives). A reference
+    already moving at its first sample started there (the simulation starts at
+    its velocity): the jump from rest that `steps` reports at t_0 is no step.
+    """
+    if steps is None:
+        return reference.qdd, reference.qddd
+    rt = finite("reference.t", reference.t, 1)
+    knots, dv, da = (np.array(a, dtype=float) for a in steps)
+    if np.any(reference.qd[0]):  # it was moving before t_0: its start is no step from rest
+        dv[knots <= rt[0]], da[knots <= rt[0]] = 0.0, 0.0
+    return with_steps(rt, reference.qdd, reference.qddd, knots, dv, da)
+
+
 def compute_metrics(
     *,
     reference: Sample,
@@ -198,12 +217,7 @@ def compute_metrics(
         ee = dict(ee_errors(pose_reference.position, log.ee_pos, pose_reference.quaternion, log.ee_quat))
     metrics.update(ee)
     exact = dict(exact_ranges or {})
-    acc_ref, jerk_ref = reference.qdd, reference.qddd
-    if steps is not None:
-        knots, dv, da = (np.array(a, dtype=float) for a in steps)
-        if np.any(reference.qd[0]):  # it was moving before t_0: its start is no step from rest
-            dv[knots <= rt[0]], da[knots <= rt[0]] = 0.0, 0.0
-        acc_ref, jerk_ref = with_steps(rt, reference.qdd, reference.qddd, knots, dv, da)
+    acc_ref, jerk_ref = reference_as_met(reference, steps)
     peak_ref = peak_jerk(jerk_ref)
     if "jerk" in exact:
         peak_ref = max(peak_ref, float(np.max(np.abs(np.concatenate([np.ravel(a) for a in exact["jerk"]])))))

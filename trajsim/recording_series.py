@@ -87,14 +87,20 @@ def derived_series(result: PlannerResult, robot: Robot) -> tuple[Series, np.ndar
     """The part of `joint_series` that is computed (both jerks and the reference torque), and the
     reference's end-effector path (K, 3) that comes with the torque (`reference_torque_and_path`).
 
-    The reference jerk is the exact `reference.qddd` when the planner's reference
-    is at hand, else `sim_jerk` of `qdd_ref`; simulated jerk is `sim_jerk(t, qdd)`, as the metrics
-    measure it.
+    Both jerks are the ones the metrics measure, so the plots show what the
+    table reads: the reference's with its steps counted (`result.reference_jerk`;
+    else the exact `reference.qddd`, else `sim_jerk` of `qdd_ref`), the
+    simulation's `sim_jerk(t, qdd)`.
     """
     log = _log_of(result)
     t = log.t
     ref = result.reference
-    jerk_ref = (ref.t, ref.qddd) if ref is not None and len(ref) >= 2 else (t, sim_jerk(t, log.qdd_ref))
+    if result.reference_jerk is not None and ref is not None:
+        jerk_ref = (ref.t, result.reference_jerk)
+    elif ref is not None and len(ref) >= 2:
+        jerk_ref = (ref.t, ref.qddd)
+    else:
+        jerk_ref = (t, sim_jerk(t, log.qdd_ref))
     jerk_sim = sim_jerk(t, log.qdd)
     if result.reference_tau is not None and result.reference_ee_pos is not None:
         t_ref, torque_ref, path = t, result.reference_tau, result.reference_ee_pos  # measured in the run

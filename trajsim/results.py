@@ -49,6 +49,9 @@ class PlannerResult:
             log's times (T, dof) in N m, or None.
         reference_ee_pos: the reference's end-effector path at the log's times
             (T, 3) in m (forward kinematics), or None.
+        reference_jerk: the reference's jerk at the log's times (T, dof) in
+            rad/s^3 as the metrics measure it, steps counted
+            (`metrics.reference_as_met`), or None.
     """
 
     label: str
@@ -62,6 +65,7 @@ class PlannerResult:
     events: tuple[Event, ...] = ()
     reference_tau: np.ndarray | None = None
     reference_ee_pos: np.ndarray | None = None
+    reference_jerk: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

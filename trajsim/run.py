@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from trajsim.errors import ScenarioError
-from trajsim.metrics import compute_metrics
+from trajsim.metrics import compute_metrics, reference_as_met
 from trajsim.plan import Planned, plan_all, scenario_robot_spec, validate_scenario
 from trajsim.results import Event, PlannerResult, PoseReference, ScenarioResult
 from trajsim.scenario import DisturbanceConfig, Expectation, Scenario
@@ -233,8 +233,9 @@ def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerRe
         status = "diverged"
         error = f"simulation diverged at t = {log.diverged_at:.4f} s: {log.divergence}"
         events.append(Event(float(log.diverged_at), "divergence", error))
+    jerk_ref = reference_as_met(ref, steps)[1]  # what the table's jerk columns measured, for plots
     return PlannerResult(
-        label, kind, status, error, metrics, ref, pose_ref, log, tuple(events), tau_ref, ee_ref
+        label, kind, status, error, metrics, ref, pose_ref, log, tuple(events), tau_ref, ee_ref, jerk_ref
     )
 
 
