@@ -550,3 +550,52 @@ def test_a_results_db_that_is_not_a_database_is_a_one_line_error(tmp_path, capsy
         err = capsys.readouterr().err.strip()
         assert err.splitlines() == [err] and "results.db: --out: is not a sweep database" in err, err
     assert (out / "results.db").read_text() == "not sqlite"  # left as it was
+
+
+def test_ctrl_c_to_the_main_process_alone_stops_the_workers_and_exits_130(tmp_path) -> None:
+    """A SIGINT that reaches only the parent (as `kill -INT` or `timeout -s INT` sends it):
+    the pool's workers ignore SIGINT, so the parent must stop them. With concurrent.futures it
+    hung in the executor's shutdown, its workers still running."""
+    scenario = _write(tmp_path, SCENARIO.replace("trials = 16", "trials = 400"))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "trajsim.cli", "sweep", str(scenario), "--jobs", "2", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120.0
+        while _done_trials(out / "results.db") < 4 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGINT)  # to this process only, not its process group
+        err = proc.communicate(timeout=30)[1]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "continue with --resume" in err and "Traceback" not in err
+    assert 4 <= _done_trials(out / "results.db") < 400
+
+
+def crash_on_trial_2(call: tuple) -> list:
+    """A sweep task whose worker process dies on trial 2 (as a segfaulting extension would)."""
+    if call[3] == 2:
+        os._exit(3)
+    return run_trial(*call)
+
+
+def test_a_crashed_trial_is_recorded_failed_and_the_others_run(tmp_path) -> None:
+    from trajsim.sweep import _local
+
+    scenario = _write(tmp_path)
+    text = scenario.read_text()
+    rows: list[list[dict]] = []
+    calls = [(text, str(scenario), 3, k) for k in range(4)]
+    _local(
+        2, calls, [("via_cubic", "via_cubic"), ("via_quintic", "via_quintic")], rows.append, crash_on_trial_2
+    )
+    by_trial = {r[0]["trial"]: r for r in rows}
+    assert sorted(by_trial) == [0, 1, 2, 3]
+    assert [(r["planner"], r["status"]) for r in by_trial[2]] == [
+        ("via_cubic", "failed"),
+        ("via_quintic", "failed"),
+    ]
+    assert by_trial[2][0]["error"] == "the worker process crashed (exit code 3)"
+    assert all(r["status"] == "ok" for k in (0, 1, 3) for r in by_trial[k])

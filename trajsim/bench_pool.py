@@ -1,10 +1,12 @@
-"""Worker processes for `trajsim bench`: one task at a time each, a crash blamed on its own task.
+"""Worker processes for `trajsim bench` and `sweep`: one task at a time each, a crash blamed on its task.
 
 `concurrent.futures.ProcessPoolExecutor` marks *every* pending future broken when one
 worker dies, so a single crashing scenario would lose the whole suite and nobody could
-say which one crashed. Here each worker is a long-lived spawned process fed one path
-at a time over a pipe: when its process dies, the parent knows exactly which path it
-held, records it as not finished, starts a fresh worker and carries on.
+say which one crashed; and its shutdown waits for running tasks, so a Ctrl-C that
+reached the parent alone left it hanging. Here each worker is a long-lived spawned
+process fed one task (a scenario path, a sweep trial) at a time over a pipe: when its
+process dies, the parent knows exactly which task it held, records it as not finished,
+starts a fresh worker and carries on; on Ctrl-C the parent terminates the workers.
 """
 
 from __future__ import annotations

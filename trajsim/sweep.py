@@ -15,14 +15,13 @@ import sys
 import time
 import tomllib
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from trajsim import __version__
+from trajsim.bench_pool import run_tasks
 from trajsim.errors import ScenarioError, TrajsimError
 from trajsim.report import clean, write_json
 from trajsim.sweep_db import METRIC_COLUMNS, SweepDB
@@ -93,20 +92,40 @@ def _failed(base: dict[str, Any], planner: str, kind: str, message: str) -> dict
     return base | {"planner": planner, "kind": kind, "status": "failed", "error": message, "metrics": None}
 
 
-def _local(jobs: int, calls: list[tuple]) -> Iterator[list[dict[str, Any]]]:
+def _trial_task(call: tuple) -> list[dict[str, Any]]:
+    """`run_trial(*call)`: one trial, as a task of `bench_pool.run_tasks`."""
+    return run_trial(*call)
+
+
+Record = Callable[[list[dict[str, Any]]], None]
+"""What is done with one finished trial's rows (written to the database as it arrives)."""
+
+
+def _local(
+    jobs: int, calls: list[tuple], planners: list[tuple[str, str]], record: Record, task=_trial_task
+) -> None:
+    """Run the trials on `jobs` worker processes (`trajsim.bench_pool`), `record`ing each as it ends.
+
+    The bench's pool, not `concurrent.futures`: a crashed trial (a segfaulting
+    extension) costs that trial only, recorded as failed for each of `planners`
+    ((name, kind)), where a ProcessPoolExecutor breaks every pending future; and
+    Ctrl-C terminates the workers, where the executor's shutdown waited on them
+    (a SIGINT to the main process alone left it hanging, its workers running).
+    `task` runs one call in a worker (a module-level function; tests pass one that crashes).
+    """
     if jobs == 1:
         for args in calls:
-            yield run_trial(*args)
+            record(task(args))
         return
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
-        futures = [pool.submit(run_trial, *args) for args in calls]
-        try:
-            for fut in as_completed(futures):
-                yield fut.result()
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
+
+    def on_done(call: tuple, rows: list[dict[str, Any]] | None, reason: str | None) -> None:
+        if rows is None:
+            _, _, seed, trial = call
+            base = {"trial": trial, "seed": seed, "inputs": {}}
+            rows = [_failed(base, name, kind, reason or "did not finish") for name, kind in planners]
+        record(rows)
+
+    run_tasks(calls, task, (), jobs, on_done)
 
 
 RAY_CONNECT_TIMEOUT_S = 5.0
@@ -234,14 +253,22 @@ def run_sweep(
     db.set_config(config)
     todo = [k for k in range(trials) if k not in db.done_trials()]
     calls = [(scenario.text, str(scenario.path), seed, k) for k in todo]
-    executor = _ray(ray_address, calls) if ray_address else _local(max(1, jobs or os.cpu_count() or 1), calls)
     done = trials - len(todo)
+
+    def record(rows: list[dict[str, Any]]) -> None:
+        nonlocal done
+        db.add_trial(rows)
+        done += 1
+        if on_trial is not None:
+            on_trial(done, trials)
+
     try:
-        for rows in executor:
-            db.add_trial(rows)
-            done += 1
-            if on_trial is not None:
-                on_trial(done, trials)
+        if ray_address:
+            for rows in _ray(ray_address, calls):
+                record(rows)
+        else:
+            planners = [(p.name, p.kind) for p in scenario.planners]
+            _local(max(1, jobs or os.cpu_count() or 1), calls, planners, record)
     finally:
         db.close()
     return db_path
