@@ -334,3 +334,32 @@ def test_plan_of_2_58_s_at_100_hz_has_259_samples() -> None:
 
     move = PiecewisePolynomial([0.0, 2.5800000000000143], np.array([[1.0], [0.0]]))
     assert len(sample_reference(move, 100.0).t) == 259
+
+
+def test_cartesian_plan_at_any_rate_samples_the_joint_reference_run_simulates(tmp_path: Path) -> None:
+    """DESIGN's columns (pose, then the IK's joints); the IK steps at the scenario's time step
+    whatever --rate is, so a 20 Hz file is the 1 kHz reference `run` feeds the arm, sampled.
+
+    (The IK used to step at --rate: at 20 Hz its joints were off the 1 kHz path by 7e-3 rad.)
+    """
+    from trajsim.run import run_scenario
+    from trajsim.scenario import load_scenario
+
+    files = {}
+    for rate in (1000, 20):
+        out = tmp_path / f"squad{rate}.csv"
+        argv = ["plan", str(CARTESIAN), "--planner", "squad", "--rate", str(rate), "--out", str(out)]
+        assert main(argv) == 0
+        files[rate] = read_columns(out)
+    cols = list(files[20])
+    dof = 7
+    assert cols[:8] == ["t", "x", "y", "z", "qw", "qx", "qy", "qz"]
+    assert cols[8:] == [f"{p}{j}" for p in ("q", "qd", "qdd", "qddd") for j in range(dof)]
+    _, result = run_scenario(load_scenario(CARTESIAN), only=["squad"])
+    ref = result.planners["squad"].reference  # the joint reference at the log's 1 kHz times
+    coarse, fine = files[20], files[1000]
+    rows = np.searchsorted(ref.t, coarse["t"] - 1e-9)
+    np.testing.assert_allclose(ref.t[rows], coarse["t"], atol=1e-12)
+    q = np.column_stack([coarse[f"q{j}"] for j in range(dof)])
+    np.testing.assert_allclose(q, ref.q[rows], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(q, np.column_stack([fine[f"q{j}"] for j in range(dof)])[rows], atol=1e-12)

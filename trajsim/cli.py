@@ -151,7 +151,7 @@ def _plan_cartesian(scenario, label: str, rate_hz: float, out: Path) -> int:
     import numpy as np
 
     from trajsim.ik import solve_ik
-    from trajsim.plan import plan_all
+    from trajsim.plan import plan_all, sample_times
     from trajsim.reference_io import write_reference
     from trajsim.run import load_scenario_robot
 
@@ -159,23 +159,27 @@ def _plan_cartesian(scenario, label: str, rate_hz: float, out: Path) -> int:
     site = scenario.task.site or robot.ee_site
     planned = plan_all(scenario, robot.limits, only=[label], site=site)[label]
     _check_sample_count(str(scenario.path), planned.reference.duration, rate_hz)
+    # The IK steps at the simulation's time step, as `run` does: its bounds are per step, so
+    # stepping at --rate would be another joint path. --rate only samples it (linearly
+    # between IK steps where the rates do not divide).
+    dt = scenario.sim.timestep_s
     ik = solve_ik(
         robot.model,
         site,
         planned.reference,
         robot.home,
         planned.limits,
-        1.0 / rate_hz,
+        dt,
         planned.ik,
         joint_qpos_adr=robot.qpos_adr,
         joint_dof_adr=robot.dof_adr,
     )
-    t = ik.trajectory.times
+    t = sample_times(planned.reference.duration, rate_hz)
     pose = planned.reference.sample(t)
     write_reference(out, ik.trajectory.sample(t), np.hstack([pose.position, pose.quaternion]))
     print(
-        f"wrote {out}: {label}, {t.size} samples at {rate_hz:g} Hz "
-        f"({ik.infeasible_steps} infeasible IK steps)",
+        f"wrote {out}: {label}, {t.size} samples at {rate_hz:g} Hz of the IK's {1.0 / dt:g} Hz steps "
+        f"({ik.infeasible_steps} infeasible)",
         file=sys.stderr,
     )
     return EXIT_OK

@@ -67,17 +67,22 @@ def resolve_limits(robot_limits: JointLimits, config: PlannerConfig) -> JointLim
     return robot_limits
 
 
+def sample_times(duration_s: float, rate_hz: float) -> np.ndarray:
+    """k / rate_hz from 0, ending exactly at `duration_s` (appended when the grid falls short)."""
+    n = int(np.floor(duration_s * rate_hz + 1e-9)) + 1
+    t = np.arange(n) / rate_hz
+    if duration_s - t[-1] <= 1e-9 / rate_hz:  # the grid ends at the end, up to rounding
+        t[-1] = duration_s
+    else:
+        t = np.append(t, duration_s)
+    return t
+
+
 def sample_reference(reference: Trajectory | OnlineGenerator, rate_hz: float) -> Sample:
     """A reference sampled from 0 to its duration inclusive at `rate_hz` (online ones rolled out)."""
     if not isinstance(reference, Trajectory) and hasattr(reference, "rollout"):
         return reference.rollout(1.0 / rate_hz)
-    n = int(np.floor(reference.duration * rate_hz + 1e-9)) + 1
-    t = np.arange(n) / rate_hz
-    if reference.duration - t[-1] <= 1e-9 / rate_hz:  # the grid ends at the end, up to rounding
-        t[-1] = reference.duration
-    else:
-        t = np.append(t, reference.duration)
-    return reference.sample(t)
+    return reference.sample(sample_times(reference.duration, rate_hz))
 
 
 def _task(scenario: Scenario, demo: Any, site: str | None) -> JointTask | CartesianTask:
