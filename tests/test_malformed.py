@@ -245,6 +245,15 @@ kind = "goal_change"
 start = 0.05
 goal = {goal}
 """
+def test_a_joint_task_that_starts_away_from_home_is_refused(tmp_path: Path) -> None:
+    """home was ignored (the arm starts at the first waypoint): a home elsewhere is a mistake to say."""
+    path = tmp_path / "s.toml"
+    path.write_text(VALID.replace("home = [0.0, 0.0]", "home = [0.0, 0.3]"))
+    code, lines = answer(["validate", str(path)])
+    why = "a joint task starts at its first waypoint, but joint 1 is 0.3 here and 0.0 in task.waypoints[0]"
+    assert code == 2 and len(lines) == 1 and f"{path}: robot.home: {why}" in lines[0], lines
+
+
 NAMES_ONLY_THE_MODEL_KNOWS = {
     "push body": (VALID.replace('body = "link2"', 'body = "link_2"'),
                   "disturbances[0].body: 'link_2' is not a body of planar2; it has world, "),

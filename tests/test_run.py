@@ -198,3 +198,15 @@ def test_torque_saturation_is_measured_where_mujoco_clamped_the_torque(tmp_path:
     assert m["violations"]["simulation"]["torque"]["samples"] == 0  # never over: clamped
     assert m["violations"]["reference"]["torque"]["samples"] > 0  # the reference asked for more
     assert f"τ sat {m['torque_saturated_s']:.3g}s" in format_table(result)
+
+
+def test_events_name_what_happened_to_each_planner() -> None:
+    """A goal change is an event of the planner it moves only; a push has a start and an end."""
+    root = Path(__file__).resolve().parent.parent / "scenarios"
+    _, result = run_scenario(load_scenario(root / "dmp_goal_change.toml"))
+    kinds = {label: [e.kind for e in r.events] for label, r in result.planners.items()}
+    assert "goal_change" in kinds["dmp"] and "goal_change" not in kinds["demo"]  # the quintic cannot move
+    _, pushed = run_scenario(load_scenario(root / "push.toml"), only=["quintic"])
+    pushes = [(e.time_s, e.text) for e in pushed.planners["quintic"].events if e.kind == "disturbance"]
+    assert [t for t, _ in pushes] == [pytest.approx(1.0), pytest.approx(1.1)]
+    assert pushes[1][1] == "push on link7 ends"

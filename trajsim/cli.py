@@ -297,7 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-figures", action="store_true", help="skip PNG plots and frames")
     p.add_argument(
-        "--rrd", action="store_true", help="also write each scenario's Rerun recording, DIR/<name>/<name>.rrd"
+        "--rrd", action="store_true", help="also write each scenario's Rerun recording, DIR/<stem>/<stem>.rrd"
     )
     p.add_argument("--jobs", type=int, default=None, metavar="N", help="parallel jobs (default: cores)")
     p.set_defaults(func=cmd_bench)

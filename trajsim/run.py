@@ -19,7 +19,7 @@ from trajsim.errors import ScenarioError
 from trajsim.metrics import compute_metrics, reference_as_met
 from trajsim.plan import Planned, plan_all, scenario_robot_spec, validate_scenario
 from trajsim.results import Event, PlannerResult, PoseReference, ScenarioResult
-from trajsim.scenario import DisturbanceConfig, Expectation, Scenario
+from trajsim.scenario import Expectation, Scenario
 from trajsim.sim import ControllerConfig, Payload, Push, Robot, load_robot, simulate
 from trajsim.sim.disturbances import body_list
 from trajsim.sim.dynamics import reference_dynamics
@@ -93,19 +93,21 @@ class GoalSchedule:
         return self._gen.step(dt, feedback)
 
 
-def _disturbance_events(disturbances: tuple[DisturbanceConfig, ...]) -> list[Event]:
+def _disturbance_events(scenario: Scenario, planned: Planned) -> list[Event]:
+    """Timeline events of what disturbs this planner's run: pushes (start and end), payloads,
+    and the goal changes it takes (`_goal_changes`: online planners, the one named if any)."""
     events = []
-    for d in disturbances:
+    for d in scenario.disturbances:
         p = d.params
         if d.kind == "push":
             text = f"push on {p['body']}: force {np.round(p['force'], 3).tolist()} N for {p['duration']} s"
             events.append(Event(float(p["start"]), "disturbance", text))
+            end = float(p["start"]) + float(p["duration"])
+            events.append(Event(end, "disturbance", f"push on {p['body']} ends"))
         elif d.kind == "payload":
             events.append(Event(0.0, "disturbance", f"payload of {p['mass']} kg on {p['body']}"))
-        else:
-            events.append(
-                Event(float(p["start"]), "goal_change", f"goal -> {np.round(p['goal'], 4).tolist()}")
-            )
+    for start, goal in _goal_changes(scenario, planned):
+        events.append(Event(start, "goal_change", f"goal -> {np.round(goal, 4).tolist()}"))
     return events
 
 
@@ -149,7 +151,7 @@ def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerRe
     fixed-length and knows nothing of planners, so the delay is declared up front
     rather than detected. ``duration_s`` in the metrics stays the nominal duration.
     """
-    events = _disturbance_events(scenario.disturbances)
+    events = _disturbance_events(scenario, planned)
     label, kind = planned.label, planned.config.kind
     planning_ms = planned.planning_time_ms
     pose_traj = None

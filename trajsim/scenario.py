@@ -495,6 +495,13 @@ def check_against_robot(scenario: Scenario, dof: int, lower: np.ndarray, upper: 
     if task.waypoints.shape[1] != dof:
         n = task.waypoints.shape[1]
         raise ScenarioError(path, "task.waypoints", f"rows need {dof} joint values for this robot, got {n}")
+    if home is not None and not np.allclose(home, task.waypoints[0], rtol=0.0, atol=1e-9):
+        j = int(np.argmax(np.abs(home - task.waypoints[0])))
+        message = (
+            f"a joint task starts at its first waypoint, but joint {j} is {home[j]} here and "
+            f"{task.waypoints[0, j]} in task.waypoints[0] (home is the IK's start in Cartesian tasks)"
+        )
+        raise ScenarioError(path, "robot.home", message)
     bad = np.argwhere((task.waypoints < lower) | (task.waypoints > upper))
     if bad.size:
         i, j = (int(v) for v in bad[0])
