@@ -109,3 +109,41 @@ def test_at_least_as_accurate_as_movement_primitives(fitted: Fitted) -> None:
     peer_err = np.max(rot.angle_between(peer_poses[:n, 3:], poses[:n, 3:]))
     ours = dmp.rollout(t[1] - t[0])
     assert np.max(rot.angle_between(ours.quaternion, poses[:, 3:])) <= peer_err
+
+
+def test_learns_from_a_demonstration_file_as_plan_writes_it(tmp_path, capsys) -> None:
+    """`task.demo` in a Cartesian scenario: the pose columns of a `trajsim plan` CSV of squad.
+
+    It used to be dropped, and the error named internal arguments (`demo_poses`).
+    """
+    from pathlib import Path
+
+    from trajsim.cli import main
+    from trajsim.plan import plan_all
+    from trajsim.reference_io import read_columns
+    from trajsim.robot_spec import find_robot
+    from trajsim.scenario import load_scenario
+
+    square = Path(__file__).resolve().parent.parent / "scenarios" / "cartesian_square.toml"
+    demo = tmp_path / "squad.csv"
+    assert main(["plan", str(square), "--planner", "squad", "--rate", "200", "--out", str(demo)]) == 0
+    text = square.read_text()
+    head = text[: text.index("[[planners]]")].replace("[task]\n", '[task]\ndemo = "squad.csv"\n', 1)
+    scenario = tmp_path / "learn.toml"
+    scenario.write_text(head + '[[planners]]\nkind = "cartesian_dmp"\nname = "cdmp"\n')
+    s = load_scenario(scenario)
+    spec = find_robot(s.robot.model, s.base_dir)
+    dmp = plan_all(s, spec.limits)["cdmp"].reference
+    cols = read_columns(demo)
+    t = cols["t"]
+    poses = dmp.rollout(t[1] - t[0])
+    demo_position = np.column_stack([cols[c] for c in ("x", "y", "z")])
+    assert np.max(np.linalg.norm(poses.position - demo_position, axis=1)) < 2e-3  # 50 basis functions
+    np.testing.assert_allclose(poses.position[-1], demo_position[-1], atol=1e-4)  # ends at the goal
+    # A pose file without its columns is one line naming them.
+    demo.write_text("t,q0\n0,0\n1,1\n")
+    capsys.readouterr()
+    assert main(["validate", str(scenario)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("needs columns t, x, y, z, qw, qx, qy, qz (as `trajsim plan` writes); "
+                        "missing x, y, z, qw, qx, qy, qz"), err  # fmt: skip

@@ -91,6 +91,8 @@ def _task(scenario: Scenario, demo: Any, site: str | None) -> JointTask | Cartes
         demo_t = demo_poses = None
         if demo is not None:  # another Cartesian planner's reference, sampled (a PoseSample)
             demo_t, demo_poses = demo.t, np.hstack([demo.position, demo.quaternion])
+        elif task.demo is not None:  # the task's demonstration file: (times, poses)
+            demo_t, demo_poses = task.demo
         return CartesianTask(task.waypoints, task.times, site or task.site or "ee", demo_t, demo_poses)
     return JointTask(
         task.waypoints,

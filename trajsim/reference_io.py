@@ -80,6 +80,28 @@ def read_columns(path: str | Path) -> dict[str, np.ndarray]:
     return {name: table[:, i] for i, name in enumerate(header)}
 
 
+POSE_COLUMNS = ("x", "y", "z", "qw", "qx", "qy", "qz")
+"""A Cartesian reference's pose columns, after `t` (position in m, unit quaternion w, x, y, z)."""
+
+
+def load_pose_demo(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """A Cartesian demonstration from a reference file: (times (T,), poses (T, 7)).
+
+    The pose columns `trajsim plan` writes for a Cartesian planner; joint columns,
+    if any, are not needed.
+    """
+    cols = read_columns(path)
+    missing = [c for c in ("t", *POSE_COLUMNS) if c not in cols]
+    if missing:
+        raise ValueError(f"needs columns t, {', '.join(POSE_COLUMNS)} (as `trajsim plan` writes); "
+                         f"missing {', '.join(missing)}")  # fmt: skip
+    t = check_times("t", cols["t"])
+    poses = np.column_stack([cols[c] for c in POSE_COLUMNS])
+    if not np.all(np.isfinite(poses)):
+        raise ValueError("contains NaN or inf")
+    return t, poses
+
+
 def load_demo(path: str | Path) -> Sample:
     """A demonstration `Sample` from a reference file; missing derivatives are differentiated."""
     cols = read_columns(path)

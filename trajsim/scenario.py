@@ -18,7 +18,7 @@ from trajsim.errors import PlannerError, ScenarioError
 from trajsim.limits import KINDS
 from trajsim.metrics import METRIC_KEYS, VIOLATION_FIELDS
 from trajsim.planners import registry
-from trajsim.reference_io import load_demo
+from trajsim.reference_io import load_demo, load_pose_demo
 from trajsim.sweep_inputs import parse_sweep
 from trajsim.toml_fields import TableReader, as_array
 from trajsim.trajectory import Sample
@@ -72,7 +72,8 @@ class TaskConfig:
     times: np.ndarray | None = None
     velocities: np.ndarray | None = None
     accelerations: np.ndarray | None = None
-    demo: Sample | None = None
+    demo: Sample | tuple[np.ndarray, np.ndarray] | None = None
+    """A joint task's demonstration `Sample`, or a Cartesian task's (times (T,), poses (T, 7))."""
     demo_path: str | None = None
     site: str | None = None
 
@@ -288,7 +289,7 @@ def _task(r: TableReader) -> TaskConfig:
     if demo_path is not None:
         file = (r.path.parent / demo_path).resolve()
         try:
-            demo = load_demo(file)
+            demo = load_pose_demo(file) if space == "cartesian" else load_demo(file)
         except FileNotFoundError:
             raise r.err("demo", f"file not found: {file}") from None
         except ValueError as exc:
@@ -510,5 +511,5 @@ def check_against_robot(scenario: Scenario, dof: int, lower: np.ndarray, upper: 
             f"task.waypoints[{i}]",
             f"joint {j} = {task.waypoints[i, j]} is outside its limits [{lower[j]}, {upper[j]}]",
         )
-    if task.demo is not None and task.demo.dof != dof:
+    if isinstance(task.demo, Sample) and task.demo.dof != dof:
         raise ScenarioError(path, "task.demo", f"has {task.demo.dof} joints, the robot {dof}")

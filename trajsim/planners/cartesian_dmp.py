@@ -215,7 +215,10 @@ def cartesian_dmp(task: CartesianTask, limits: JointLimits, **options: Any) -> C
     """Factory: a `CartesianDMP` fitted to `task.demo_times`, `task.demo_poses`."""
     del limits
     if task.demo_poses is None or task.demo_times is None:
-        raise ValueError("`demo_poses` and `demo_times` are required for kind 'cartesian_dmp'")
+        raise ValueError(
+            "needs a demonstration: `task.demo` (a file with columns t, x, y, z, qw, qx, qy, qz, as "
+            "`trajsim plan` writes for a Cartesian planner) or the option `demo_from`"
+        )
     unknown = set(options) - set(DMP_OPTIONS)
     if unknown:
         raise ValueError(f"unknown cartesian_dmp option(s) {sorted(unknown)}; known: {list(DMP_OPTIONS)}")
