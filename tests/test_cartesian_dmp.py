@@ -94,7 +94,7 @@ def test_registered_factory(fitted: Fitted) -> None:
     task = CartesianTask(poses[[0, -1]], demo_times=t, demo_poses=poses)
     dmp = spec.factory(task, None, basis=30, tau=2.0)
     assert dmp.duration == pytest.approx(2 * DURATION_S)
-    with pytest.raises(ValueError, match="needs a demonstration: `task.demo`"):
+    with pytest.raises(ValueError, match=r"needs a demonstration: `task\.demo`"):
         spec.factory(CartesianTask(poses[[0, -1]]), None)
     with pytest.raises(ValueError, match="goal"):
         dmp.set_goal([1.0, 2.0, 3.0])

@@ -363,3 +363,11 @@ def test_cartesian_plan_at_any_rate_samples_the_joint_reference_run_simulates(tm
     q = np.column_stack([coarse[f"q{j}"] for j in range(dof)])
     np.testing.assert_allclose(q, ref.q[rows], rtol=0, atol=1e-12)
     np.testing.assert_allclose(q, np.column_stack([fine[f"q{j}"] for j in range(dof)])[rows], atol=1e-12)
+
+
+def test_plan_of_an_online_planner_says_its_goal_changes_are_not_in_the_file(tmp_path: Path, capsys) -> None:
+    scenario = ROOT / "scenarios" / "dmp_goal_change.toml"
+    for label, noted in (("dmp", True), ("demo", False)):  # the goal change names the dmp
+        assert main(["plan", str(scenario), "--planner", label, "--out", str(tmp_path / f"{label}.csv")]) == 0
+        err = capsys.readouterr().err
+        assert ("goal changes act while it runs" in err) is noted, err

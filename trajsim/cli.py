@@ -144,6 +144,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
         f"{planned.reference.duration:.4f} s",
         file=sys.stderr,
     )
+    changes = [d for d in scenario.disturbances if d.kind == "goal_change"]
+    if planned.online and any(d.params.get("planner", label) == label for d in changes):
+        print(
+            f"note: {label}'s goal changes act while it runs (trajsim run); this is its reference "
+            "without them",
+            file=sys.stderr,
+        )
     return EXIT_OK
 
 
