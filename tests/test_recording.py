@@ -757,3 +757,78 @@ def test_jerk_plots_show_what_the_table_measures(tmp_path) -> None:
     # polynomial's own jerk there, -12 h / T^3 (q = h (3 s^2 - 2 s^3), s = t / T).
     h, T, dt = 0.4, 0.5, 0.002
     assert metrics["peak_jerk_ref_rad_s3"] == pytest.approx(6 * h / T**2 / dt - 12 * h / T**3, rel=1e-9)
+
+
+def _view_origins(path: Path) -> dict[str, str]:
+    """{view entity: its space origin} of the recording's blueprint."""
+    reader = RrdReader(path)
+    origins: dict[str, str] = {}
+    for chunk in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        batch = chunk.to_record_batch()
+        if "ViewBlueprint:space_origin" in batch.schema.names:
+            origins[chunk.entity_path] = batch.column("ViewBlueprint:space_origin").to_pylist()[-1][0]
+    return origins
+
+
+def test_an_events_view_only_for_a_planner_with_events(robot, run, tmp_path) -> None:
+    log, ref = run
+    calm = Robot(RobotSpec("calm", robot.spec.mjcf, JOINTS, JointLimits.unlimited(3), np.zeros(3), "ee"),
+                 robot.model)  # fmt: skip
+    pushed = PlannerResult(
+        "a", "sine", "ok", reference=ref, log=log, events=(Event(0.1, "disturbance", "push"),)
+    )
+    quiet = PlannerResult("b", "sine", "ok", reference=ref, log=log)
+    path = recording.write_recording(
+        tmp_path / "e.rrd", scenario_name="s", robot=calm, results=[pushed, quiet]
+    )
+    entities = set(_read(path))
+    assert "/a/events" in entities and "/b/events" not in entities
+    origins = set(_view_origins(path).values())
+    assert "/a/events" in origins and "/b/events" not in origins  # no view of nothing
+    assert {"/a", "/b", "/a/status", "/b/status"} <= origins
+
+
+def test_a_joint_task_records_its_end_effector_reference(tmp_path) -> None:
+    """The reference's forward kinematics at every sample, and the distance to it, as for poses."""
+    from trajsim.run import run_scenario
+    from trajsim.scenario import load_scenario
+
+    scenario = tmp_path / "q.toml"
+    scenario.write_text(
+        """
+name = "q"
+[robot]
+model = "planar2"
+[sim]
+timestep = 0.002
+settle = 0.1
+[controller]
+kind = "pd_gravity"
+kp = 100.0
+kd = 10.0
+[task]
+waypoints = [[0.0, 0.0], [0.4, 0.2]]
+times = [0.0, 0.5]
+[[planners]]
+kind = "quintic"
+"""
+    )
+    robot, result = run_scenario(load_scenario(scenario))
+    r = result.planners["quintic"]
+    path = recording.write_recording(tmp_path / "q.rrd", scenario_name="q", robot=robot, results=[r])
+    data = _read(path)
+    _, ref_rows = _column(data["/quintic/ee/position/ref"], "Scalars:scalars")
+    _, error = _column(data["/quintic/ee/position_error_m"], "Scalars:scalars")
+    # The reference's ee: MuJoCo's forward kinematics of q_ref, here, sample by sample.
+    data_ = mujoco.MjData(robot.model)
+    site = robot.model.site(robot.ee_site).id
+    expected = []
+    for q in r.reference.q:
+        data_.qpos[robot.qpos_adr] = q
+        mujoco.mj_kinematics(robot.model, data_)
+        expected.append(data_.site_xpos[site].copy())
+    np.testing.assert_allclose(np.array(ref_rows), np.array(expected), atol=1e-12)
+    np.testing.assert_allclose(
+        np.ravel(error), np.linalg.norm(np.array(expected) - r.log.ee_pos, axis=1), atol=1e-12
+    )
+    assert np.max(error) > 1e-4  # a soft PD lags: there is an error to see

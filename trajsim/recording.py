@@ -21,8 +21,9 @@ than letters, digits and `_-.` become `_`):
     /{p}/arm/{body}/{geom}_{id}            static Transform3D (pose in body) + shape
     /{p}/ee/path/actual | reference        static LineStrips3D (m, world)
     /{p}/ee/frames                         static Arrows3D: reference frames (Cartesian tasks)
-    /{p}/ee/position/actual | ref          Scalars, instances x, y, z (m, float64)
-    /{p}/ee/position_error_m               Scalars |p_ref - p| (Cartesian tasks)
+    /{p}/ee/position/actual | ref          Scalars, instances x, y, z (m, float64); ref: the pose
+                                           reference, or a joint reference's forward kinematics
+    /{p}/ee/position_error_m               Scalars |p_ref - p| (m)
     /{p}/joints/{quantity}/ref | actual    Scalars, instance j = joint j (every logged sample);
                                            quantity in position, velocity, acceleration, jerk,
                                            torque (rad, rad/s, rad/s^2, rad/s^3, N m)
@@ -94,11 +95,12 @@ def _log_planner(
     geometry: Geometry,
     result: PlannerResult,
     pose_rate_hz: float,
-) -> None:
+) -> bool:
     """One planner: status, series, arm, paths and events; without a log, an error entry only.
 
     The series the log holds as they are go first, so that Rerun's encoder
     thread works through those bytes while this one computes the derived ones.
+    Returns whether it logged any event (the layout shows an events view only then).
     """
     status = f"**{result.label}** ({result.kind}): {result.status}" + (
         f"\n\n{result.error}" if result.error else ""
@@ -110,7 +112,7 @@ def _log_planner(
         reason = result.error or "no simulation log"
         events.append(Event(0.0, "failure", f"{result.label} has no log ({result.status}): {reason}"))
         log_events(rec, root, events)
-        return
+        return True
     times = TimeIndex()
     series = logged_series(result)
     log_joint_series(rec, root, index, result.label, series, times)
@@ -131,6 +133,7 @@ def _log_planner(
     if events:
         marks = sorted(e.time_s for e in events)
         rec.send_columns(f"{root}/events/marker", [time_column(marks)], scalars_column(np.ones(len(marks))))
+    return bool(events)
 
 
 class Recording:
@@ -179,6 +182,7 @@ class Recording:
             raise ValueError(f"planner labels collide as entity paths: {labels}")
         self._robot, self._pose_rate_hz = robot, pose_rate_hz
         self._results: list[PlannerResult] = []
+        self._with_events: set[str] = set()
         self._roots: dict[str, str] = {}
         self._geometry: Geometry | None = None
         self._span: tuple[float, float] | None = None
@@ -218,7 +222,8 @@ class Recording:
         if has_log(result) and self._geometry is None:
             self._geometry = arm_geometry(self._robot.model)
         index = len(self._results)
-        _log_planner(rec, root, index, self._robot, self._geometry or [], result, self._pose_rate_hz)
+        if _log_planner(rec, root, index, self._robot, self._geometry or [], result, self._pose_rate_hz):
+            self._with_events.add(result.label)
         self._roots[root] = result.label
         self._results.append(result)
         if result.log is not None and result.log.steps > 0:
@@ -236,7 +241,7 @@ class Recording:
             rec.log("/metrics", _markdown(table_markdown or "_no metrics table_"), static=True)
             # Active, not only default: the viewer keeps the last active layout per application
             # and would show another run's planners (other entity paths) in this one's views.
-            layout = build_blueprint(self._robot, self._results)
+            layout = build_blueprint(self._robot, self._results, self._with_events)
             rec.send_blueprint(layout, make_active=True, make_default=True)
             rec.flush()
             rec.disconnect()  # closes the file sink, writing the footer

@@ -8,7 +8,7 @@ end-effector series.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 
 import numpy as np
 import rerun as rr
@@ -53,20 +53,26 @@ def _joint_grid(name: str, joints: list[str], contents: list[list[str]]) -> rrb.
     return rrb.Grid(*views, name=name)
 
 
-def build_blueprint(robot: Robot, results: Sequence[PlannerResult]) -> rrb.Blueprint:
-    """Tabs: overview, one per quantity, tracking error, end effector (see the module docstring)."""
+def build_blueprint(
+    robot: Robot, results: Sequence[PlannerResult], with_events: Collection[str] | None = None
+) -> rrb.Blueprint:
+    """Tabs: overview, one per quantity, tracking error, end effector (see the module docstring).
+
+    `with_events`: labels of the planners whose events were logged (default all); the others
+    get no events view, which would be empty.
+    """
     roots = [planner_root(r.label) for r in results]
     logged = [root for r, root in zip(results, roots, strict=True) if has_log(r)]
     columns = []
     for r, root in zip(results, roots, strict=True):
-        panes: list[rrb.View] = (
-            [rrb.Spatial3DView(origin=root, name=r.label, contents=_SPATIAL)] if has_log(r) else []
+        panes: list[tuple[rrb.View, int]] = (
+            [(rrb.Spatial3DView(origin=root, name=r.label, contents=_SPATIAL), 4)] if has_log(r) else []
         )
-        panes += [
-            rrb.TextDocumentView(origin=f"{root}/status", name="status"),
-            rrb.TextLogView(origin=f"{root}/events", name="events"),
-        ]
-        columns.append(rrb.Vertical(*panes, row_shares=[4, 1, 2][-len(panes) :], name=r.label))
+        panes.append((rrb.TextDocumentView(origin=f"{root}/status", name="status"), 1))
+        if with_events is None or r.label in with_events:
+            panes.append((rrb.TextLogView(origin=f"{root}/events", name="events"), 2))
+        views, shares = zip(*panes, strict=True)
+        columns.append(rrb.Vertical(*views, row_shares=list(shares), name=r.label))
     docs = rrb.Vertical(
         rrb.TextDocumentView(origin="/scenario", name="scenario"),
         rrb.TextDocumentView(origin="/metrics", name="metrics"),

@@ -190,21 +190,25 @@ def log_ee(
     axes = rr.SeriesLines(colors=_AXIS_COLORS, names=["x", "y", "z"], widths=[1.5] * 3)
     rec.log(f"{root}/ee/position/actual", axes, static=True)
     rec.send_columns(f"{root}/ee/position/actual", times(log.t), scalars_column(log.ee_pos))
-    if pose_ref is None:
+    # The reference position: the pose reference's, or a joint reference's forward kinematics
+    # when it was measured at every logged sample.
+    if pose_ref is not None:
+        position = pose_ref.position
+    elif ref_path is not None and ref_path.shape[0] == log.steps:
+        position = ref_path
+    else:
         return
-    n = min(pose_ref.position.shape[0], log.steps)
+    n = min(position.shape[0], log.steps)
     index = times(log.t[:n])
     ref_axes = rr.SeriesLines(
         colors=_AXIS_COLORS // 2 + 127, names=["x ref", "y ref", "z ref"], widths=[1.0] * 3
     )
     rec.log(f"{root}/ee/position/ref", ref_axes, static=True)
-    rec.send_columns(
-        f"{root}/ee/position/ref",
-        index,
-        scalars_column(pose_ref.position[:n]),
-    )
-    error_m = np.linalg.norm(pose_ref.position[:n] - log.ee_pos[:n], axis=1)
+    rec.send_columns(f"{root}/ee/position/ref", index, scalars_column(position[:n]))
+    error_m = np.linalg.norm(position[:n] - log.ee_pos[:n], axis=1)
     rec.send_columns(f"{root}/ee/position_error_m", index, scalars_column(error_m))
+    if pose_ref is None:
+        return
     rows = np.unique(np.linspace(0, n - 1, _FRAME_COUNT).astype(int))
     rot = Rotation.from_quat(pose_ref.quaternion[rows], scalar_first=True).as_matrix()  # (K, 3, 3)
     vectors = _FRAME_AXIS_LENGTH_M * np.swapaxes(rot, 1, 2).reshape(-1, 3)  # rows: x, y, z axes per frame
