@@ -309,7 +309,7 @@ def test_compute_metrics_quintic_with_settle() -> None:
     assert m["isj_ref"] == pytest.approx(isj_quad, rel=1e-5)
     assert m["ldlj_ref"] == pytest.approx(ldlj_quad, abs=10 * dt / T)
     assert m["tracking_rms_rad"] == pytest.approx(1e-3) and m["ee_position_rms_m"] == pytest.approx(0.01)
-    assert m["sim_steps_per_s"] == pytest.approx(t.size / 0.5)
+    assert m["sim_steps_per_s"] == pytest.approx((t.size - 1) / 0.5)  # steps taken: samples after t_0
     peak_speed = np.linalg.norm(h, np.inf) * 1.875 / T  # the quintic's speed peaks at 15/8 h/T
     over = m["violations"]["reference"]["velocity"]
     assert over["samples"] > 0 and over["worst_excess"] == pytest.approx(peak_speed - 0.5, rel=1e-5)

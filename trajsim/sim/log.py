@@ -46,6 +46,8 @@ class SimLog:
 
     @property
     def steps(self) -> int:
+        """Logged samples: the state at t_0 and after each control step, so one more than the
+        steps taken (a 2.5 s run at 1 ms: 2501)."""
         return int(self.t.shape[0])
 
     @property
@@ -54,5 +56,5 @@ class SimLog:
 
     @property
     def steps_per_s(self) -> float:
-        """Simulated control steps per wall-clock second."""
-        return self.steps / self.wall_time_s if self.wall_time_s > 0 else float("inf")
+        """Simulated control steps (samples after the first) per wall-clock second."""
+        return max(self.steps - 1, 0) / self.wall_time_s if self.wall_time_s > 0 else float("inf")
