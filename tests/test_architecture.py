@@ -39,7 +39,7 @@ LAYERS: list[tuple[str, ...]] = [
         "gates",
         "bench_figures",
     ),
-    ("bench", "bench_pool", "sweep", "sweep_db", "sweep_plots", "cli"),
+    ("bench", "bench_pool", "sweep", "sweep_db", "sweep_plots", "sweep_ray", "sweep_stats", "cli"),
 ]
 NO_MUJOCO = ("errors", "trajectory", "rotations", "limits", "task", "robot_spec", "planners", "retime",
              "metrics", "smoothness", "violations", "scenario", "plan", "reference_io")  # fmt: skip

@@ -28,9 +28,10 @@ from trajsim import __version__
 from trajsim.cli import main
 from trajsim.robot_spec import find_robot
 from trajsim.scenario import load_scenario
-from trajsim.sweep import TIMING_COLUMNS, run_sweep, run_trial, statistics, stats_json
+from trajsim.sweep import run_sweep, run_trial
 from trajsim.sweep_db import BASE_COLUMNS, METRIC_COLUMNS, SweepDB, flatten
 from trajsim.sweep_inputs import parse_sweep, trial_document
+from trajsim.sweep_stats import TIMING_COLUMNS, statistics, stats_json
 from trajsim.toml_write import dumps
 
 ROOT = Path(__file__).resolve().parent.parent

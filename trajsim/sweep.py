@@ -7,39 +7,23 @@ come from the database, so they are the same whichever executor ran the trials.
 
 from __future__ import annotations
 
-import csv
-import json
 import os
-import socket
 import sys
 import time
 import tomllib
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from trajsim import __version__
 from trajsim.bench_pool import run_tasks
-from trajsim.errors import ScenarioError, TrajsimError
+from trajsim.errors import ScenarioError
 from trajsim.report import clean, write_json
-from trajsim.sweep_db import METRIC_COLUMNS, SweepDB
+from trajsim.sweep_db import SweepDB
 from trajsim.sweep_inputs import SweepPlan, parse_sweep, trial_document
+from trajsim.sweep_ray import ray_connect, ray_trials
+from trajsim.sweep_stats import export_csv, statistics, summary_table
 from trajsim.toml_write import dumps
-
-TIMING_COLUMNS = ("planning_time_ms", "sim_steps_per_s")
-HIGHER_IS_BETTER = ("ldlj_ref", "sim_steps_per_s")
-STAT_METRICS = (
-    "tracking_rms_rad",
-    "tracking_max_rad",
-    "ee_position_rms_m",
-    "peak_jerk_ref_rad_s3",
-    "peak_jerk_sim_rad_s3",
-    "isj_ref",
-    "ldlj_ref",
-    "duration_s",
-)
 
 
 def run_trial(text: str, path: str, seed: int, trial: int) -> list[dict[str, Any]]:
@@ -128,60 +112,6 @@ def _local(
     run_tasks(calls, task, (), jobs, on_done)
 
 
-RAY_CONNECT_TIMEOUT_S = 5.0
-
-
-def _check_reachable(address: str, timeout_s: float = RAY_CONNECT_TIMEOUT_S) -> None:
-    """Refuse a `host:port` (or `ray://host:port`) that no TCP connection reaches.
-
-    `ray.init` retries an unreachable head for minutes (seen: > 2 min for
-    127.0.0.1:1 with Ray 2.60) without an error; "auto" and "local" are not
-    addresses and are left to Ray, which answers those quickly.
-    """
-    host, sep, port = address.removeprefix("ray://").rpartition(":")
-    if not sep or not port.isdigit():
-        return
-    try:
-        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s):
-            pass
-    except OSError as exc:
-        why = exc.strerror or type(exc).__name__
-        message = f"--ray {address}: no Ray head answers there within {timeout_s:g} s ({why})"
-        raise TrajsimError(message) from None
-
-
-def _ray_connect(address: str):
-    """Ray, initialised: a new local instance for "local", else the cluster at `address`."""
-    try:
-        import ray
-    except ImportError:
-        raise TrajsimError("--ray needs Ray: pip install 'trajsim[ray]'") from None
-    if not ray.is_initialized():
-        _check_reachable(address)
-        try:
-            if address == "local":
-                ray.init(include_dashboard=False, log_to_driver=False)
-            else:
-                ray.init(address=address, include_dashboard=False, log_to_driver=False)
-        except (ConnectionError, ValueError, RuntimeError) as exc:  # no cluster there: bad input
-            raise TrajsimError(f"--ray {address}: cannot start or join Ray: {exc}") from None
-    return ray
-
-
-def _ray(address: str, calls: list[tuple]) -> Iterator[list[dict[str, Any]]]:
-    ray = _ray_connect(address)
-    remote = ray.remote(run_trial)
-    pending = [remote.remote(*args) for args in calls]
-    try:
-        while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            yield ray.get(done[0])
-    except BaseException:  # interrupted: do not leave the rest of the sweep running on the cluster
-        for ref in pending:
-            ray.cancel(ref)
-        raise
-
-
 def _check_plans(scenario, plan: SweepPlan) -> None:
     """Check the scenario as written, as `trajsim validate` does, and that it can be swept.
 
@@ -237,7 +167,7 @@ def run_sweep(
     if db_path.exists() and not resume:
         raise ScenarioError(str(db_path), "--out", "already holds a sweep; use --resume or another --out")
     if ray_address:
-        _ray_connect(ray_address)  # before the database, so that a bad address leaves no sweep behind
+        ray_connect(ray_address)  # before the database, so that a bad address leaves no sweep behind
     db = SweepDB(db_path)
     config = {
         "scenario_path": str(scenario.path.resolve()),  # so --replay finds its files from any folder
@@ -264,7 +194,7 @@ def run_sweep(
 
     try:
         if ray_address:
-            for rows in _ray(ray_address, calls):
+            for rows in ray_trials(ray_address, calls, run_trial):
                 record(rows)
         else:
             planners = [(p.name, p.kind) for p in scenario.planners]
@@ -272,68 +202,6 @@ def run_sweep(
     finally:
         db.close()
     return db_path
-
-
-def statistics(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
-    """Per planner: counts by status and, per metric, mean, median, p95, worst and its trial."""
-    by_planner: dict[str, list[dict[str, Any]]] = {}
-    for r in rows:
-        by_planner.setdefault(r["planner"], []).append(r)
-    out: dict[str, Any] = {}
-    for planner, rs in sorted(by_planner.items()):
-        entry: dict[str, Any] = {"trials": len(rs)}
-        for status in ("ok", "diverged", "failed"):
-            entry[status] = sum(r["status"] == status for r in rs)
-        metrics = {}
-        for key in METRIC_COLUMNS:
-            pairs = [(r[key], r["trial"], r["seed"]) for r in rs if r[key] is not None]
-            if not pairs:
-                continue
-            values = np.array([p[0] for p in pairs], dtype=float)
-            worst = int(np.argmax(values) if key not in HIGHER_IS_BETTER else np.argmin(values))
-            metrics[key] = {
-                "mean": float(values.mean()),
-                "median": float(np.median(values)),
-                "p95": float(np.percentile(values, 95)),
-                "worst": float(values[worst]),
-                "worst_trial": pairs[worst][1],
-                "worst_seed": pairs[worst][2],
-            }
-        entry["metrics"] = metrics
-        out[planner] = entry
-    return out
-
-
-def summary_table(stats: dict[str, Any]) -> str:
-    """A terminal table: status counts and median / p95 / worst of the main metrics."""
-    # What the reference asks of the motors beyond their limits, and how long the arm then saturates.
-    shown = (
-        "tracking_rms_rad", "peak_jerk_ref_rad_s3", "viol_reference_torque_samples", "torque_saturated_s"
-    )  # fmt: skip
-    head = f"{'planner':14s} {'ok':>4s} {'div':>4s} {'fail':>4s}"
-    for key in shown:
-        head += f"  {key + ' med/p95/worst (trial)':>44s}"
-    lines = [head]
-    for planner, e in stats.items():
-        line = f"{planner:14s} {e['ok']:4d} {e['diverged']:4d} {e['failed']:4d}"
-        for key in shown:
-            m = e["metrics"].get(key)
-            cell = f"{m['median']:.3g}/{m['p95']:.3g}/{m['worst']:.3g} ({m['worst_trial']})" if m else "-"
-            line += f"  {cell:>44s}"
-        lines.append(line)
-    return "\n".join(lines)
-
-
-def export_csv(db_path: Path, out: Path) -> Path:
-    db = SweepDB(db_path)
-    rows = list(db.rows())
-    db.close()
-    with out.open("w", newline="", encoding="utf-8") as fh:
-        if rows:
-            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
-    return out
 
 
 def replay(db_path: Path, trial: int, out: Path) -> Path:
@@ -427,14 +295,3 @@ def sweep_command(args) -> int:
         pass
     print(f"wrote {db_path}, {out / 'stats.json'}", file=sys.stderr)
     return 0
-
-
-def stats_json(db_path: Path) -> str:
-    """Statistics as canonical JSON without timing fields (for comparing executors)."""
-    db = SweepDB(db_path)
-    stats = statistics(db.rows())
-    db.close()
-    for entry in stats.values():
-        for key in TIMING_COLUMNS:
-            entry["metrics"].pop(key, None)
-    return json.dumps(stats, sort_keys=True)
