@@ -832,3 +832,35 @@ kind = "quintic"
         np.ravel(error), np.linalg.norm(np.array(expected) - r.log.ee_pos, axis=1), atol=1e-12
     )
     assert np.max(error) > 1e-4  # a soft PD lags: there is an error to see
+
+
+def test_torque_saturation_is_an_event_at_its_first_sample(tmp_path) -> None:
+    from trajsim.run import run_scenario
+    from trajsim.scenario import load_scenario
+
+    scenario = tmp_path / "fast.toml"
+    scenario.write_text(
+        """
+name = "too fast"
+[robot]
+model = "planar2"
+[sim]
+timestep = 0.002
+settle = 0.1
+[task]
+waypoints = [[0.0, 0.0], [1.5, 0.0]]
+times = [0.0, 0.3]
+[[planners]]
+kind = "quintic"
+"""
+    )
+    robot, result = run_scenario(load_scenario(scenario))
+    r = result.planners["quintic"]
+    path = recording.write_recording(tmp_path / "f.rrd", scenario_name="f", robot=robot, results=[r])
+    times, texts = _column(_read(path)["/quintic/events"], "TextLog:text")
+    saturated = [(t, x[0]) for t, x in zip(times, texts, strict=True) if "[saturation]" in x[0]]
+    at = np.abs(r.log.tau) >= robot.limits.torque * (1 - 1e-12)  # MuJoCo clamped it to the limit
+    first = {j: r.log.t[np.argmax(at[:, j])] for j in range(2) if at[:, j].any()}
+    assert first, "the quintic must saturate a joint for this test"
+    assert [t for t, _ in saturated] == pytest.approx(sorted(first.values()), abs=1e-9)
+    assert "joint1 torque saturated at" in saturated[0][1]

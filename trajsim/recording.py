@@ -15,7 +15,8 @@ than letters, digits and `_-.` become `_`):
                                            the run, NaN where unlimited (absent if all are)
     /{p}/status                            TextDocument: kind, status, error
     /{p}/events                            TextLog: disturbances, goal changes, first limit
-                                           violation per joint and quantity, divergence, failure
+                                           violation per joint and quantity, first torque
+                                           saturation per joint, divergence, failure
     /{p}/events/marker                     Scalars 1.0 at each event time (a timeline marker)
     /{p}/arm/{body}                        Transform3D: body world pose (thinned to pose_rate_hz)
     /{p}/arm/{body}/{geom}_{id}            static Transform3D (pose in body) + shape

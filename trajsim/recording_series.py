@@ -27,6 +27,7 @@ from trajsim.sim.dynamics import reference_dynamics
 from trajsim.sim.log import SimLog
 from trajsim.sim.robot import Robot
 from trajsim.smoothness import sim_jerk
+from trajsim.violations import SATURATION_TOLERANCE
 
 QUANTITIES = ("position", "velocity", "acceleration", "jerk", "torque")
 """Plotted per joint, reference against simulation (units rad, rad/s, rad/s^2, rad/s^3, N m)."""
@@ -208,17 +209,25 @@ def _joints_outside(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) ->
 
 
 def limit_events(series: Series, robot: Robot) -> list[Event]:
-    """The first time each joint leaves each limit, in reference and in simulation."""
+    """The first time each joint leaves each limit, in reference and in simulation, and the first
+    time each joint's applied torque saturates (it is clamped at its limit, never beyond it)."""
     events: list[Event] = []
     for quantity in QUANTITIES:
         lower, upper = limit_bounds(robot.limits, quantity)
         for which, source in (("ref", "reference"), ("actual", "simulation")):
             t, values = series[quantity][which]
+            if quantity == "torque" and which == "actual":
+                # At the limit, as `metrics.saturated_time` counts it.
+                lower, upper = lower * (1.0 - SATURATION_TOLERANCE), upper * (1.0 - SATURATION_TOLERANCE)
             leaves = _joints_outside(values, lower, upper)
             for j in np.flatnonzero(leaves):
                 column = values[:, j]
                 k = int(np.argmax((column > upper[j]) | (column < lower[j])))
                 bound = upper[j] if column[k] > upper[j] else lower[j]
+                if quantity == "torque" and which == "actual":
+                    text = f"simulation: {robot.spec.joint_names[j]} torque saturated at {column[k]:.4g} N m"
+                    events.append(Event(float(t[k]), "saturation", text))
+                    continue
                 text = (
                     f"{source}: {robot.spec.joint_names[j]} {quantity} {column[k]:.4g} "
                     f"beyond limit {bound:.4g} (first violation)"
@@ -232,7 +241,7 @@ def log_events(rec: rr.RecordingStream, root: str, events: list[Event]) -> None:
     if not events:
         return
     events = sorted(events, key=lambda e: e.time_s)
-    level = {"divergence": "ERROR", "failure": "ERROR", "limit_violation": "WARN"}
+    level = {"divergence": "ERROR", "failure": "ERROR", "limit_violation": "WARN", "saturation": "WARN"}
     rec.send_columns(
         f"{root}/events",
         [time_column(np.array([e.time_s for e in events]))],
