@@ -245,6 +245,8 @@ kind = "goal_change"
 start = 0.05
 goal = {goal}
 """
+
+
 def test_a_joint_task_that_starts_away_from_home_is_refused(tmp_path: Path) -> None:
     """home was ignored (the arm starts at the first waypoint): a home elsewhere is a mistake to say."""
     path = tmp_path / "s.toml"
@@ -311,10 +313,14 @@ def test_subprocess_answers_without_a_traceback(tmp_path: Path) -> None:
 
 DEMO_ROWS = ["t,q0,q1", "0.0,0.0,0.0", "0.05,0.1,0.05", "0.1,0.3,0.2"]
 BAD_DEMOS = {
-    "NaN time": ("\n".join([*DEMO_ROWS[:2], "nan,0.1,0.05", DEMO_ROWS[3]]),
-                 "`t` must be finite: entry 1 is nan"),
-    "time going back": ("\n".join([DEMO_ROWS[0], DEMO_ROWS[2], DEMO_ROWS[1], DEMO_ROWS[3]]),
-                        "must be strictly increasing: entry 1 (0.0) after 0.05"),
+    "NaN time": (
+        "\n".join([*DEMO_ROWS[:2], "nan,0.1,0.05", DEMO_ROWS[3]]),
+        "`t` must be finite: entry 1 is nan",
+    ),
+    "time going back": (
+        "\n".join([DEMO_ROWS[0], DEMO_ROWS[2], DEMO_ROWS[1], DEMO_ROWS[3]]),
+        "must be strictly increasing: entry 1 (0.0) after 0.05",
+    ),
     "header only": (DEMO_ROWS[0], "has a header but no rows"),
     "empty file": ("", "has a header but no rows"),
     "text in a cell": ("\n".join([*DEMO_ROWS[:2], "0.05,abc,0.05", DEMO_ROWS[3]]), "not a numeric CSV table"),
@@ -379,3 +385,29 @@ def test_malformed_demonstrations_are_one_short_line(tmp_path: Path) -> None:
         line = err.getvalue().strip()
         assert len(line.splitlines()) == 1 and "task.demo" in line and message in line, (case, line)
         assert len(line) < 200 + 2 * len(str(tmp_path)), (case, line)  # the two paths and a message
+
+
+WHAT_VALIDATE_NOW_SAYS = {
+    "a push of no time": (VALID.replace("duration = 0.01", "duration = 0.0"),
+                          "disturbances[0].duration: must be positive"),
+    "an ee metric of a joint task": (VALID.replace('"quintic.tracking_rms_rad" = { max = 1.0 }',
+                                                   '"quintic.ee_position_rms_m" = { max = 1.0 }'),
+                                     "is measured in Cartesian tasks only"),
+    "min above max": (VALID.replace("{ max = 1.0 }", "{ min = 2.0, max = 1.0 }"),
+                      "min 2 is above max 1: nothing can pass"),
+    "a planner's run too long": (VALID.replace('kind = "quintic"', 'kind = "quintic"\nduration = 1e5'),
+                                 "planners[0] (quintic): runs 100000 s (duration, delay and settle)"),
+    "a [sweep] body the robot lacks": (VALID + '\n[sweep]\npayload = { body = "nope", mass = [0.0, 1.0] }\n',
+                                       "sweep.payload.body: 'nope' is not a body of the robot"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", WHAT_VALIDATE_NOW_SAYS)
+def test_validate_says_what_the_run_or_sweep_would_hit(tmp_path: Path, case: str) -> None:
+    """Each passed validate before and then failed in `run` or `sweep` (or never could pass)."""
+    text, said = WHAT_VALIDATE_NOW_SAYS[case]
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    code, lines = answer(["validate", str(path)])
+    check_one_line(code, lines, path, "validate")
+    assert said in lines[0], lines

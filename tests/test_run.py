@@ -210,3 +210,52 @@ def test_events_name_what_happened_to_each_planner() -> None:
     pushes = [(e.time_s, e.text) for e in pushed.planners["quintic"].events if e.kind == "disturbance"]
     assert [t for t, _ in pushes] == [pytest.approx(1.0), pytest.approx(1.1)]
     assert pushes[1][1] == "push on link7 ends"
+
+
+def test_the_task_site_is_the_end_effector_that_is_measured(tmp_path: Path) -> None:
+    """`task.site` names the end effector: logged, measured, recorded (the model's default was).
+
+    planar2 with a second site at the elbow, whose path is (cos q1, 0, 2.5 + sin q1) in closed form.
+    """
+    import shutil
+
+    folder = tmp_path / "planar2_elbow"
+    shutil.copytree(Path(__file__).resolve().parent.parent / "models" / "planar2", folder)
+    xml = folder / "planar2.xml"
+    elbow = '<body name="link2" pos="1 0 0">\n        <site name="elbow"/>'
+    xml.write_text(xml.read_text().replace('<body name="link2" pos="1 0 0">', elbow))
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(
+        f"""
+name = "elbow"
+[robot]
+model = "{folder / "robot.toml"}"
+[sim]
+timestep = 0.002
+settle = 0.05
+[task]
+site = "elbow"
+waypoints = [[0.0, 0.0], [0.5, 0.3]]
+times = [0.0, 0.3]
+[[planners]]
+kind = "quintic"
+"""
+    )
+    robot, result = run_scenario(load_scenario(scenario))
+    assert robot.ee_site == "elbow"
+    log = result.planners["quintic"].log
+    q1 = log.q[:, 0]
+    elbow_path = np.column_stack([np.cos(q1), 0 * q1, 2.5 + np.sin(q1)])
+    np.testing.assert_allclose(log.ee_pos, elbow_path, atol=1e-9)
+
+
+def test_tighter_planner_torque_limits_are_violations_not_saturation(tmp_path: Path) -> None:
+    """The model clamps at the robot's torque; a planner's tighter limit is measured, not applied."""
+    path = tmp_path / "tight.toml"
+    path.write_text(FAST.replace("times = [0.0, 0.3]", "times = [0.0, 2.0]").replace(
+        'kind = "quintic"', 'kind = "quintic"\nlimits = { torque = 1.0 }'
+    ))  # fmt: skip
+    _, result = run_scenario(load_scenario(path))
+    m = result.planners["quintic"].metrics
+    assert m["torque_saturated_s"] == 0.0  # a 2 s move never reaches 50 / 20 N m
+    assert m["violations"]["simulation"]["torque"]["samples"] > 0  # but holds more than 1 N m

@@ -201,6 +201,10 @@ def cmd_validate(args: argparse.Namespace) -> int:
         try:
             scenario = load_scenario(path)
             check_scenario(scenario)
+            if scenario.sweep:  # what `trajsim sweep` would refuse, said now
+                from trajsim.sweep import check_sweep
+
+                check_sweep(scenario)
             print(f"ok  {path}: {scenario.name} ({len(scenario.planners)} planners)")
         except TrajsimError as exc:
             _err(str(exc))

@@ -171,6 +171,7 @@ def compute_metrics(
     pose_reference: PoseReference | None = None,
     exact_ranges: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
     steps: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    clamp_torque: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """DESIGN.md's `metrics` object for one simulated run.
 
@@ -191,6 +192,9 @@ def compute_metrics(
         steps: ``(times (K,), velocity jumps (K, dof), acceleration jumps (K, dof))``
             of the reference (`PiecewisePolynomial.steps`), counted in its
             acceleration and jerk as impulses over one interval (`with_steps`).
+        clamp_torque: the torque (dof,) at which the simulation clamped the applied torque
+            (the robot's), for `torque_saturated_s`; default `limits.torque`. Planner
+            limits tighter than the robot's measure violations, not saturation.
 
     `ldlj_ref` uses finite differences of the exact speed at the log's rate
     (`ldlj` without qdd/qddd), with the arm at rest before t = 0 and, when the
@@ -236,5 +240,6 @@ def compute_metrics(
         "reference": limit_violations(rt, *ref_kinds, limits, exact),
         "simulation": limit_violations(t, log.q, log.qd, log.qdd, jerk_sim, log.tau, limits),
     }
-    metrics["torque_saturated_s"] = saturated_time(t, log.tau, limits.torque)
+    clamp = limits.torque if clamp_torque is None else clamp_torque
+    metrics["torque_saturated_s"] = saturated_time(t, log.tau, clamp)
     return metrics

@@ -20,7 +20,7 @@ from trajsim.planners import registry
 from trajsim.planners.registry import PlannerSpec
 from trajsim.retime import retime
 from trajsim.robot_spec import RobotSpec, find_robot
-from trajsim.scenario import PlannerConfig, Scenario, check_against_robot
+from trajsim.scenario import MAX_SIM_STEPS, PlannerConfig, Scenario, check_against_robot
 from trajsim.task import CartesianTask, JointTask
 from trajsim.trajectory import OnlineGenerator, PiecewisePolynomial, Sample, Trajectory
 
@@ -103,6 +103,22 @@ def _task(scenario: Scenario, demo: Any, site: str | None) -> JointTask | Cartes
     )
 
 
+def _check_run_length(scenario: Scenario, where: str, reference: Any) -> None:
+    """Refuse a planner whose run (its duration, any delay it may take, the settle) would exceed
+    MAX_SIM_STEPS: the loader checks `task.times`, but a planner's own `duration` or
+    `max_delay_s` can be longer, and the run would exhaust memory instead of failing."""
+    delay = float(getattr(reference, "max_delay_s", 0.0) or 0.0)
+    seconds = float(reference.duration) + delay + scenario.sim.settle_s
+    steps = seconds / scenario.sim.timestep_s
+    if steps > MAX_SIM_STEPS:
+        raise ScenarioError(
+            str(scenario.path),
+            where,
+            f"runs {seconds:.6g} s (duration, delay and settle) at a {scenario.sim.timestep_s:g} s "
+            f"timestep: {steps:.3g} simulation steps; at most {MAX_SIM_STEPS:,} are allowed",
+        )
+
+
 def plan_one(
     scenario: Scenario,
     config: PlannerConfig,
@@ -131,6 +147,7 @@ def plan_one(
         raise ScenarioError(str(scenario.path), where, str(exc)) from None
     except TypeError as exc:  # a factory called with an option of the wrong type
         raise ScenarioError(str(scenario.path), where, f"bad option: {exc}") from None
+    _check_run_length(scenario, where, reference)
     ik = None
     if spec.space == "cartesian":
         try:
@@ -185,8 +202,12 @@ def plan_all(
 
 def _check_goal_changes(scenario: Scenario, planned: dict[str, Planned]) -> None:
     """A goal_change naming a planner must name an online one: a fixed reference cannot move its goal."""
+    online = [p.name for p in scenario.planners if registry.get(p.kind).online]
     for d in scenario.disturbances:
         label = d.params.get("planner") if d.kind == "goal_change" else None
+        if d.kind == "goal_change" and label is None and not online:  # else it would move nothing
+            why = "applies to every online planner (a DMP), and this scenario has none"
+            raise ScenarioError(str(scenario.path), f"disturbances[{d.index}]", why)
         if label is None:
             continue  # no planner named: it applies to every online planner
         field = f"disturbances[{d.index}].planner"

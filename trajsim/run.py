@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterator
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -31,13 +32,17 @@ _DERIVATIVE_KINDS = ("position", "velocity", "acceleration", "jerk")
 
 def load_scenario_robot(scenario: Scenario) -> Robot:
     """The scenario's robot, with its home override, checked against the task first and
-    for the bodies and site the scenario names (`check_model_names`)."""
+    for the bodies and site the scenario names (`check_model_names`); with `task.site`,
+    that site is its end effector (logged, measured and recorded)."""
     scenario_robot_spec(scenario)
     try:
         robot = load_robot(scenario.robot.model, scenario.base_dir, home=scenario.robot.home)
     except ValueError as exc:
         raise ScenarioError(str(scenario.path), "robot.model", str(exc)) from None
     check_model_names(scenario, robot)
+    site = scenario.task.site
+    if site is not None and site != robot.ee_site:  # the site the task moves is the one measured
+        robot = replace(robot, spec=replace(robot.spec, ee_site=site))
     return robot
 
 
@@ -229,6 +234,7 @@ def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerRe
         pose_reference=pose_ref,
         exact_ranges=exact,
         steps=steps,
+        clamp_torque=robot.limits.torque,  # what the model clamps at, whatever the planner's limits
     )
     status, error = "ok", None
     if log.diverged:

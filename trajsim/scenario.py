@@ -193,7 +193,7 @@ def parse_scenario(data: Mapping[str, Any], path: Path, text: str = "") -> Scena
     ik = _ik(top.table_of("ik"))
     planners = _planners(path, data.get("planners"), task)
     disturbances = _disturbances(path, data.get("disturbances", []))
-    expect = _expect(top.table_of("expect"), planners)
+    expect = _expect(top.table_of("expect"), planners, task.space)
     sweep = top.table_of("sweep").table
     parse_sweep(str(path), sweep)  # checked here so that `validate` catches a bad [sweep] too
     return Scenario(
@@ -405,7 +405,7 @@ def _disturbances(path: Path, value: Any) -> tuple[DisturbanceConfig, ...]:
                 params[key] = arr
             elif key == "goal":
                 params[key] = r.array(key, 1)
-            elif key == "mass":
+            elif key == "mass" or (kind, key) == ("push", "duration"):  # a push of no time is none
                 params[key] = r.number(key, positive=True)
             else:
                 params[key] = r.number(key, nonnegative=True)
@@ -416,7 +416,11 @@ def _disturbances(path: Path, value: Any) -> tuple[DisturbanceConfig, ...]:
     return tuple(out)
 
 
-def _expect(r: TableReader, planners: tuple[PlannerConfig, ...]) -> tuple[Expectation, ...]:
+_CARTESIAN_ONLY = ("ee_position_rms_m", "ee_orientation_rms_rad")
+"""Measured against a pose reference: a joint task has none, so they are never measured there."""
+
+
+def _expect(r: TableReader, planners: tuple[PlannerConfig, ...], space: str) -> tuple[Expectation, ...]:
     labels = {p.name for p in planners}
     out = []
     for key, bound in r.table.items():
@@ -430,11 +434,15 @@ def _expect(r: TableReader, planners: tuple[PlannerConfig, ...]) -> tuple[Expect
                 f"unknown metric {rest!r}; known: {', '.join(METRIC_KEYS)} or "
                 "violations.<reference|simulation>.<kind>.<field>",
             )
+        if space == "joint" and metric[0] in _CARTESIAN_ONLY:
+            raise r.err(key, f"{metric[0]} is measured in Cartesian tasks only (against the pose reference)")
         if not isinstance(bound, Mapping) or not bound or set(bound) - {"min", "max"}:
             raise r.err(key, "must be a table { max = ... } and/or { min = ... }")
         b = TableReader(r.path, bound, f"{r.prefix}.{key}")
         lo = b.number("min") if "min" in bound else None
         hi = b.number("max") if "max" in bound else None
+        if lo is not None and hi is not None and lo > hi:
+            raise r.err(key, f"min {lo:g} is above max {hi:g}: nothing can pass")
         out.append(Expectation(key, label, metric, lo, hi))
     return tuple(out)
 

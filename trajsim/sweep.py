@@ -112,6 +112,11 @@ def _local(
     run_tasks(calls, task, (), jobs, on_done)
 
 
+def check_sweep(scenario) -> None:
+    """What `trajsim sweep` refuses before any trial, for `trajsim validate` of a file with `[sweep]`."""
+    _check_plans(scenario, parse_sweep(str(scenario.path), scenario.sweep))
+
+
 def _check_plans(scenario, plan: SweepPlan) -> None:
     """Check the scenario as written, as `trajsim validate` does, and that it can be swept.
 

@@ -51,6 +51,10 @@ def propagator(alpha_z: float, beta_z: float, h: np.ndarray) -> np.ndarray:
     return out
 
 
+MAX_BASIS = 2000
+"""More basis functions than this fit noise, not shape (and their design matrix, samples x basis,
+would not fit in memory for a long demonstration)."""
+
 class StepRule:
     """Propagator, node offsets and input weights for a step of `h` (cached: `h` is usually fixed)."""
 
@@ -85,8 +89,8 @@ class Basis:
     __slots__ = ("centers", "widths")
 
     def __init__(self, n: int, alpha_x: float, overlap: float = 0.5) -> None:
-        if int(n) != n or n < 2:
-            raise ValueError(f"`basis` must be an integer >= 2, got {n}")
+        if isinstance(n, bool) or int(n) != n or not 2 <= n <= MAX_BASIS:
+            raise ValueError(f"`basis` must be an integer in [2, {MAX_BASIS}], got {n}")
         self.centers = np.exp(-alpha_x * np.linspace(0.0, 1.0, int(n)))
         gaps = np.abs(np.diff(self.centers))
         widths = -np.log(overlap) / gaps**2
