@@ -385,3 +385,16 @@ def test_mjcf_that_mujoco_rejects_gives_one_line(tmp_path):
     with pytest.raises(ValueError, match=r"robot 'planar2': MuJoCo cannot (read|compile)") as info:
         load_robot(str(folder / "planar2.xml"))
     assert "\n" not in str(info.value)
+
+
+def test_a_robot_folder_beside_the_scenario_is_found_by_its_name(tmp_path) -> None:
+    """`model = "myarm"` with ./myarm/robot.toml next to the scenario (it said "unknown robot")."""
+    import shutil
+
+    from trajsim.robot_spec import MODELS_DIR, find_robot
+
+    shutil.copytree(MODELS_DIR / "planar2", tmp_path / "myarm")
+    spec = find_robot("myarm", tmp_path)
+    assert spec.joint_names == ("joint1", "joint2")
+    with pytest.raises(ValueError, match="unknown robot 'myarm'"):
+        find_robot("myarm", tmp_path / "elsewhere")

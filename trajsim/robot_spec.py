@@ -97,6 +97,9 @@ def find_robot(name_or_path: str, base_dir: Path | None = None) -> RobotSpec:
         return _read_sidecar(MODELS_DIR / name_or_path / SIDECAR, mjcf=None, default_name=name_or_path)
     path = Path(name_or_path).expanduser()
     looks_like_path = len(path.parts) > 1 or path.suffix.lower() in (".xml", ".mjcf", ".toml")
+    beside = (Path(base_dir) if base_dir is not None else Path.cwd()) / path
+    if not looks_like_path and (beside / SIDECAR).is_file():  # a robot folder beside the scenario
+        looks_like_path = True
     if not looks_like_path:
         raise ValueError(
             f"unknown robot {name_or_path!r}; known robots: {', '.join(known)} (or a path to an MJCF file)"
