@@ -733,22 +733,40 @@ def test_time_column_rounds_to_nanoseconds() -> None:
     assert np.array_equal(nanos, np.arange(2001) * 1_000_000)  # Rerun's own conversion truncates some
 
 
-def test_jerk_plots_show_what_the_table_measures(tmp_path) -> None:
-    """A cubic stops with an acceleration step: the table counts it as jerk Δa/Δt, in the reference
-    and in the simulation that follows it; the recording's jerk plots must show the same peaks."""
+PLANAR2 = """
+name = "p"
+[robot]
+model = "planar2"
+[sim]
+timestep = 0.002
+settle = 0.1
+{controller}
+[task]
+waypoints = [[0.0, 0.0], {goal}]
+times = [0.0, {duration}]
+[[planners]]
+kind = "{kind}"
+"""
+
+
+def _record_planar2(tmp_path: Path, kind: str, goal: str, duration: float, controller: str = ""):
+    """Run one planner's planar2 move from rest at 0 and record it: (robot, result, entities read back)."""
     from trajsim.run import run_scenario
     from trajsim.scenario import load_scenario
 
-    scenario = tmp_path / "cubic.toml"
-    scenario.write_text(
-        'name = "cubic"\n[robot]\nmodel = "planar2"\n[sim]\ntimestep = 0.002\nsettle = 0.1\n'
-        '[task]\nwaypoints = [[0.0, 0.0], [0.4, 0.2]]\ntimes = [0.0, 0.5]\n[[planners]]\nkind = "cubic"\n'
-    )
+    scenario = tmp_path / "p.toml"
+    scenario.write_text(PLANAR2.format(kind=kind, goal=goal, duration=duration, controller=controller))
     robot, result = run_scenario(load_scenario(scenario))
-    metrics = result.planners["cubic"].metrics
-    path = recording.write_recording(tmp_path / "r.rrd", scenario_name="cubic", robot=robot,
-                                     results=list(result.planners.values()))  # fmt: skip
-    data = _read(path)
+    r = result.planners[kind]
+    path = recording.write_recording(tmp_path / "p.rrd", scenario_name="p", robot=robot, results=[r])
+    return robot, r, _read(path)
+
+
+def test_jerk_plots_show_what_the_table_measures(tmp_path) -> None:
+    """A cubic stops with an acceleration step: the table counts it as jerk Δa/Δt, in the reference
+    and in the simulation that follows it; the recording's jerk plots must show the same peaks."""
+    _, r, data = _record_planar2(tmp_path, "cubic", "[0.4, 0.2]", 0.5)
+    metrics = r.metrics
     for which, key in (("ref", "peak_jerk_ref_rad_s3"), ("actual", "peak_jerk_sim_rad_s3")):
         _, rows = _column(data[f"/cubic/joints/jerk/{which}"], "Scalars:scalars")
         peak = float(np.max(np.abs(np.array(rows))))
@@ -790,33 +808,8 @@ def test_an_events_view_only_for_a_planner_with_events(robot, run, tmp_path) -> 
 
 def test_a_joint_task_records_its_end_effector_reference(tmp_path) -> None:
     """The reference's forward kinematics at every sample, and the distance to it, as for poses."""
-    from trajsim.run import run_scenario
-    from trajsim.scenario import load_scenario
-
-    scenario = tmp_path / "q.toml"
-    scenario.write_text(
-        """
-name = "q"
-[robot]
-model = "planar2"
-[sim]
-timestep = 0.002
-settle = 0.1
-[controller]
-kind = "pd_gravity"
-kp = 100.0
-kd = 10.0
-[task]
-waypoints = [[0.0, 0.0], [0.4, 0.2]]
-times = [0.0, 0.5]
-[[planners]]
-kind = "quintic"
-"""
-    )
-    robot, result = run_scenario(load_scenario(scenario))
-    r = result.planners["quintic"]
-    path = recording.write_recording(tmp_path / "q.rrd", scenario_name="q", robot=robot, results=[r])
-    data = _read(path)
+    soft = '[controller]\nkind = "pd_gravity"\nkp = 100.0\nkd = 10.0'
+    robot, r, data = _record_planar2(tmp_path, "quintic", "[0.4, 0.2]", 0.5, soft)
     _, ref_rows = _column(data["/quintic/ee/position/ref"], "Scalars:scalars")
     _, error = _column(data["/quintic/ee/position_error_m"], "Scalars:scalars")
     # The reference's ee: MuJoCo's forward kinematics of q_ref, here, sample by sample.
@@ -835,29 +828,8 @@ kind = "quintic"
 
 
 def test_torque_saturation_is_an_event_at_its_first_sample(tmp_path) -> None:
-    from trajsim.run import run_scenario
-    from trajsim.scenario import load_scenario
-
-    scenario = tmp_path / "fast.toml"
-    scenario.write_text(
-        """
-name = "too fast"
-[robot]
-model = "planar2"
-[sim]
-timestep = 0.002
-settle = 0.1
-[task]
-waypoints = [[0.0, 0.0], [1.5, 0.0]]
-times = [0.0, 0.3]
-[[planners]]
-kind = "quintic"
-"""
-    )
-    robot, result = run_scenario(load_scenario(scenario))
-    r = result.planners["quintic"]
-    path = recording.write_recording(tmp_path / "f.rrd", scenario_name="f", robot=robot, results=[r])
-    times, texts = _column(_read(path)["/quintic/events"], "TextLog:text")
+    robot, r, data = _record_planar2(tmp_path, "quintic", "[1.5, 0.0]", 0.3)  # ~4x joint 1's torque
+    times, texts = _column(data["/quintic/events"], "TextLog:text")
     saturated = [(t, x[0]) for t, x in zip(times, texts, strict=True) if "[saturation]" in x[0]]
     at = np.abs(r.log.tau) >= robot.limits.torque * (1 - 1e-12)  # MuJoCo clamped it to the limit
     first = {j: r.log.t[np.argmax(at[:, j])] for j in range(2) if at[:, j].any()}
