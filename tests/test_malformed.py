@@ -397,6 +397,11 @@ WHAT_VALIDATE_NOW_SAYS = {
                       "min 2 is above max 1: nothing can pass"),
     "a planner's run too long": (VALID.replace('kind = "quintic"', 'kind = "quintic"\nduration = 1e5'),
                                  "planners[0] (quintic): runs 100000 s (duration, delay and settle)"),
+    "true for a number": (VALID.replace('kind = "quintic"', 'kind = "quintic"\nduration = true'),
+                          "planners[0] (quintic).duration: must be a number, got True"),
+    "a number for a flag": (VALID.replace('kind = "quintic"', 'kind = "bspline"\nname = "quintic"\n'
+                                          'rest_ends = 1'),
+                            "planners[0] (quintic).rest_ends: must be true or false, got 1"),
     "a [sweep] body the robot lacks": (VALID + '\n[sweep]\npayload = { body = "nope", mass = [0.0, 1.0] }\n',
                                        "sweep.payload.body: 'nope' is not a body of the robot"),
 }  # fmt: skip

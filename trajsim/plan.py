@@ -7,6 +7,7 @@ reference here; the run turns it into joint motion with IK.
 
 from __future__ import annotations
 
+import inspect
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -103,6 +104,24 @@ def _task(scenario: Scenario, demo: Any, site: str | None) -> JointTask | Cartes
     )
 
 
+def _check_option_kinds(scenario: Scenario, where: str, factory: Any, options: dict[str, Any]) -> None:
+    """Refuse true/false for a number or a string, and a number for a flag, judged by the factory's
+    default (a bool default is a flag; None, a number or a string is not).
+
+    TOML booleans are Python ints, so `duration = true` ran as 1 s. Options a factory takes
+    as **kwargs (the DMPs') are left to it.
+    """
+    parameters = inspect.signature(factory).parameters
+    for key, value in options.items():
+        if key not in parameters:  # taken as **kwargs: the factory checks it
+            continue
+        default = parameters[key].default
+        flag = isinstance(default, bool)
+        if flag != isinstance(value, bool):
+            want = "true or false" if flag else "a string" if isinstance(default, str) else "a number"
+            raise ScenarioError(str(scenario.path), f"{where}.{key}", f"must be {want}, got {value!r}")
+
+
 def _check_run_length(scenario: Scenario, where: str, reference: Any) -> None:
     """Refuse a planner whose run (its duration, any delay it may take, the settle) would exceed
     MAX_SIM_STEPS: the loader checks `task.times`, but a planner's own `duration` or
@@ -132,6 +151,7 @@ def plan_one(
     limits = resolve_limits(robot_limits, config)
     options = {k: v for k, v in config.options.items() if k != "demo_from"}
     where = f"{config.field} ({config.name})"
+    _check_option_kinds(scenario, where, spec.factory, options)
     try:
         task = _task(scenario, demo, site)
         start = time.perf_counter()
