@@ -224,8 +224,10 @@ def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerRe
         knots, dv = trajectory.steps(1)
         steps = (knots, dv, trajectory.steps(2)[1])
     tau_ref, ee_ref = reference_dynamics(robot, ref.q, ref.qd, ref.qdd)
+    # The reference as met (steps counted) once: measured here and kept for the recording's plots.
+    acc_met, jerk_ref = reference_as_met(ref, steps)
     metrics = compute_metrics(
-        reference=ref,
+        reference=Sample(ref.t, ref.q, ref.qd, acc_met, jerk_ref),
         log=log,
         limits=planned.limits,
         planning_time_ms=planning_ms,
@@ -233,7 +235,6 @@ def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerRe
         reference_tau=tau_ref,
         pose_reference=pose_ref,
         exact_ranges=exact,
-        steps=steps,
         clamp_torque=robot.limits.torque,  # what the model clamps at, whatever the planner's limits
     )
     status, error = "ok", None
@@ -241,7 +242,6 @@ def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerRe
         status = "diverged"
         error = f"simulation diverged at t = {log.diverged_at:.4f} s: {log.divergence}"
         events.append(Event(float(log.diverged_at), "divergence", error))
-    jerk_ref = reference_as_met(ref, steps)[1]  # what the table's jerk columns measured, for plots
     return PlannerResult(
         label, kind, status, error, metrics, ref, pose_ref, log, tuple(events), tau_ref, ee_ref, jerk_ref
     )
