@@ -8,7 +8,6 @@ crashed run keeps every finished scenario on disk.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import sys
@@ -24,7 +23,7 @@ from trajsim.gates import baseline_coverage, baseline_failures, parse_tolerances
 from trajsim.report import clean, write_json
 
 if TYPE_CHECKING:  # for hints only: the workers import these where they use them
-    from trajsim.results import PlannerResult, ScenarioResult
+    from trajsim.results import ScenarioResult
     from trajsim.scenario import Scenario
     from trajsim.sim.robot import Robot
 
@@ -80,56 +79,27 @@ def bench_one(
 def _run_recorded(scenario: Scenario, out: Path, key: str) -> tuple[Robot, ScenarioResult, dict[str, str]]:
     """Run `scenario`, logging each planner to `out/<key>/<key>.rrd` as it finishes (as `trajsim run --rrd`).
 
-    A recording that fails costs the recording only: no file, and the entry's
-    `recording_error` says why (the bench then fails on it); else `recording`
-    holds the file's path relative to `out`.
+    A recording that fails costs the recording only (`GuardedRecording`): no file, and the
+    entry's `recording_error` says why (the bench then fails on it); else `recording` holds
+    the file's path relative to `out`.
     """
-    from trajsim.recording import Recording
+    from trajsim.recording import GuardedRecording
     from trajsim.report import format_markdown
     from trajsim.run import load_scenario_robot, run_scenario
 
     robot = load_scenario_robot(scenario)
     relative = f"{key}/{key}.rrd"
     (out / key).mkdir(parents=True, exist_ok=True)
-    recording: Recording | None = None
-    error = ""
-
-    def failed(exc: Exception) -> None:
-        nonlocal recording, error
-        error = f"{relative}: {type(exc).__name__}: {exc}"
-        if recording is not None:
-            recording.discard()
-        recording = None
-
-    try:
-        recording = Recording(
-            out / relative,
-            scenario_name=scenario.name,
-            robot=robot,
-            scenario_text=scenario.text,
-            labels=[p.name for p in scenario.planners],
-        )
-    except Exception as exc:  # a bug (or a full disk) in recording must not cost the scenario's results
-        failed(exc)
-
-    def add(_: Robot, result: PlannerResult) -> None:
-        if recording is not None:
-            try:
-                recording.add(result)
-            except Exception as exc:
-                failed(exc)
-
-    # Leaving the block unclosed (the run raised) removes the temporary file.
-    with recording or contextlib.nullcontext():
-        _, result = run_scenario(scenario, on_result=add, robot=robot)
-        if recording is not None and result.planners:
-            try:
-                recording.close(format_markdown(result))
-            except Exception as exc:
-                failed(exc)
-    if error:
-        return robot, result, {"recording_error": error}
-    return robot, result, {"recording": relative} if result.planners else {}
+    labels = [p.name for p in scenario.planners]
+    with GuardedRecording.open(
+        out / relative, scenario_name=scenario.name, robot=robot, scenario_text=scenario.text, labels=labels
+    ) as recording:
+        _, result = run_scenario(scenario, on_result=lambda _, r: recording.add(r), robot=robot)
+        if result.planners:
+            recording.close(format_markdown(result))
+    if recording.error is not None:
+        return robot, result, {"recording_error": f"{relative}: {recording.error}"}
+    return robot, result, {"recording": relative} if recording.written else {}
 
 
 def preflight(path: Path) -> str | None:

@@ -36,28 +36,21 @@ def _output_file(flag: str, path: str | None) -> None:
 
 
 def _open_recording(args: argparse.Namespace, scenario, robot, labels: list[str]):
-    """The `--rrd` recording, open before the first planner runs so each is logged as it finishes."""
+    """The `--rrd` recording (guarded: its failure costs it only, said in one line), open before the
+    first planner runs so that each is logged as it finishes; a bad path or label is bad input."""
     if not args.rrd:
         return contextlib.nullcontext()
-    from trajsim.recording import Recording
+    from trajsim.recording import GuardedRecording, Recording
 
     try:
-        return Recording(
+        recording = Recording(
             args.rrd, scenario_name=scenario.name, robot=robot, scenario_text=scenario.text, labels=labels
         )
     except ValueError as exc:
         raise ScenarioError(args.rrd, "--rrd", str(exc)) from None
-
-
-def _recorded(recording, path: str, step, *args) -> bool:
-    """`step(*args)`, one recording step; an error costs the recording only: one line, the file dropped."""
-    try:
-        step(*args)
-        return True
-    except Exception as exc:  # a bug (or a full disk) in recording must not cost the run's results
-        _err(f"{path}: recording failed, not written: {type(exc).__name__}: {exc}")
-        recording.discard()
-        return False
+    return GuardedRecording(
+        recording, on_error=lambda why: _err(f"{args.rrd}: recording failed, not written: {why}")
+    )
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -72,14 +65,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     robot = load_scenario_robot(scenario)
     labels = [p.name for p in scenario.planners if not args.planner or p.name in args.planner]
     results = {}
-    interrupted = recording_failed = False
+    interrupted = False
     with _open_recording(args, scenario, robot, labels) as recording:
         try:
             for _, result in iter_scenario(scenario, only=args.planner or None, robot=robot):
                 results[result.label] = result
-                # Logged now: Rerun encodes it while the next planner runs.
-                if recording is not None and not _recorded(recording, args.rrd, recording.add, result):
-                    recording, recording_failed = None, True
+                if recording is not None:  # logged now: Rerun encodes it while the next planner runs
+                    recording.add(result)
                 if not args.quiet:
                     log = result.log
                     took = f" in {log.wall_time_s:.2f} s" if log is not None else ""
@@ -92,7 +84,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if args.json:
             write_json(args.json, to_json(outcome))
         if recording is not None and results:
-            recording_failed = not _recorded(recording, args.rrd, recording.close, format_markdown(outcome))
+            recording.close(format_markdown(outcome))
     if args.quiet:  # the table says which expectations failed; without it, say so here
         for failure in failures:
             print(f"FAILED expectation {one_line(failure)}", file=sys.stderr)
@@ -100,12 +92,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(format_table(outcome))
         if args.json:
             print(f"wrote {args.json}", file=sys.stderr)
-        if recording is not None and results and not recording_failed:
+        if recording is not None and recording.written:
             size_mb = Path(args.rrd).stat().st_size / 1e6
-            took = f"{size_mb:.1f} MB; recording took {recording.busy_s:.2f} s"
+            took = f"{size_mb:.1f} MB; recording took {recording.recording.busy_s:.2f} s"
             print(f"wrote {args.rrd} ({took})", file=sys.stderr)
     if interrupted:
         return EXIT_INTERRUPTED
+    recording_failed = recording is not None and recording.error is not None
     return EXIT_FAILED if failures or recording_failed else EXIT_OK
 
 

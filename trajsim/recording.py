@@ -56,10 +56,11 @@ import os
 import subprocess
 import sys
 import uuid
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from time import perf_counter
 from types import TracebackType
+from typing import Any
 
 import numpy as np
 import rerun as rr
@@ -271,6 +272,70 @@ class Recording:
     ) -> None:
         if self._rec is not None:
             self.discard()
+
+
+class GuardedRecording:
+    """A `Recording` whose failure costs the recording only, never the run that feeds it.
+
+    The first exception in `add` or `close` (a bug, a full disk) discards the file, is kept
+    in `error` ("Type: message") and passed to `on_error`; later calls do nothing. Leaving
+    the `with` block unclosed removes the temporary file, as `Recording` does. `trajsim run`
+    and `trajsim bench` stream their planners through one.
+    """
+
+    def __init__(
+        self,
+        recording: Recording | None,
+        error: str | None = None,
+        on_error: Callable[[str], None] | None = None,
+    ) -> None:
+        self.recording, self.error, self._on_error = recording, error, on_error
+        self.written = False
+        """Whether `close` completed the file."""
+
+    @classmethod
+    def open(
+        cls, path: str | Path, on_error: Callable[[str], None] | None = None, **kwargs: Any
+    ) -> GuardedRecording:
+        """`Recording(path, **kwargs)`, or, if that raises, a guard that holds only the error."""
+        guard = cls(None, on_error=on_error)
+        try:
+            guard.recording = Recording(path, **kwargs)
+        except Exception as exc:  # a bug (or a full disk) in recording must not cost the run
+            guard._failed(exc)
+        return guard
+
+    def add(self, result: PlannerResult) -> None:
+        self._guard(lambda r: r.add(result))
+
+    def close(self, table_markdown: str = "") -> None:
+        self.written = self._guard(lambda r: r.close(table_markdown))
+
+    def _guard(self, step: Callable[[Recording], object]) -> bool:
+        if self.recording is None or self.error is not None:
+            return False
+        try:
+            step(self.recording)
+        except Exception as exc:  # a bug (or a full disk) in recording must not cost the run
+            self._failed(exc)
+            return False
+        return True
+
+    def _failed(self, exc: Exception) -> None:
+        self.error = f"{type(exc).__name__}: {exc}"
+        if self.recording is not None:
+            self.recording.discard()
+        if self._on_error is not None:
+            self._on_error(self.error)
+
+    def __enter__(self) -> GuardedRecording:
+        return self
+
+    def __exit__(
+        self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        if self.recording is not None:
+            self.recording.__exit__(kind, exc, tb)
 
 
 def write_recording(
