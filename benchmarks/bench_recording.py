@@ -50,7 +50,7 @@ from trajsim.sim.dynamics import reference_dynamics
 from trajsim.sim.robot import Robot, load_robot
 from trajsim.sim.simulate import simulate
 from trajsim.task import JointTask
-from trajsim.trajectory import Trajectory
+from trajsim.trajectory import Sample, Trajectory
 
 DURATION_S = 10.0
 LONG_S = 40.0  # a second, longer run: how the ratio moves with run length
@@ -145,7 +145,8 @@ def _measured(
 ) -> PlannerResult:
     """Simulate and measure one planner as `trajsim run` hands it to the recorder."""
     log = simulate(robot, trajectory, CONTROLLER, duration_s=duration_s)
-    reference = trajectory.sample(np.minimum(log.t, trajectory.duration))
+    held = trajectory.sample(np.minimum(log.t, trajectory.duration))  # at rest after its end
+    reference = Sample(log.t, held.q, held.qd, held.qdd, held.qddd)  # at the log's times, as in a run
     tau_ref, ee_ref = reference_dynamics(robot, reference.q, reference.qd, reference.qdd)
     return PlannerResult(name, name, "ok", reference=reference, log=log,
                          reference_tau=tau_ref, reference_ee_pos=ee_ref)  # fmt: skip

@@ -20,13 +20,7 @@ from scipy.spatial.transform import Rotation
 from trajsim.limits import JointLimits
 from trajsim.planners.polynomial import quintic
 from trajsim.recording import record as recording
-from trajsim.recording.columns import (
-    JOINT_COMPONENT,
-    joint_field,
-    scalars_column,
-    time_column,
-    vectors_column,
-)
+from trajsim.recording.columns import scalars_column, time_column, vectors_column
 from trajsim.recording.geometry import body_names, entity_part, xyzw
 from trajsim.results import Event, PlannerResult, PoseReference
 from trajsim.robot_spec import RobotSpec
@@ -203,12 +197,28 @@ def _column(batches: list[pa.RecordBatch], name: str) -> tuple[np.ndarray | None
     order = np.argsort(times, kind="stable")
     return np.asarray(times)[order], [values[i] for i in order]
 
-def _joints(batches: list[pa.RecordBatch], joints: tuple[str, ...] = JOINTS) -> tuple[np.ndarray, np.ndarray]:
-    """(sim_time in s, values (T, len(joints))) of a joint series: a struct per row, a field per joint."""
-    t, rows = _column(batches, JOINT_COMPONENT)
-    assert all(len(row) == 1 for row in rows)  # one struct per row
-    return t, np.array([[row[0][joint_field(j)] for j in joints] for row in rows], dtype=float)
-
+def _joints(
+    data: dict[str, list[pa.RecordBatch]],
+    base: str,
+    which: str | None = None,
+    joints: tuple[str, ...] = JOINTS,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(sim_time in s, values (T, len(joints)) or (T, len(joints), n)) of a per-joint series: entity
+    `{base}/{joint}`, whose instance 0 is the reference and 1 the simulation (`which` "ref" or
+    "actual"; the children `ref`/`actual` where they have different times); `which` None: all
+    its instances (tracking error, limits)."""
+    times, columns = None, []
+    for joint in joints:
+        entity, instance = f"{base}/{joint}", {"ref": 0, "actual": 1}.get(which or "")
+        if which is not None and entity not in data:
+            entity, instance = f"{entity}/{which}", 0
+        t, rows = _column(data[entity], "Scalars:scalars")
+        assert times is None or np.array_equal(t, times)  # every joint at the same times
+        times = t
+        rows = np.array(rows, dtype=float)
+        columns.append(rows if instance is None else rows[:, instance])
+    values = np.stack(columns, axis=1)
+    return times, values[..., 0] if values.ndim == 3 and values.shape[2] == 1 else values
 
 
 @pytest.fixture(scope="module")
@@ -237,32 +247,31 @@ def test_entities_and_sample_counts(written, run, robot) -> None:
     _, data = written
     log, _ = run
     root = "/" + entity_part("sine a")
-    for q in ("position", "velocity", "acceleration", "jerk", "torque"):
-        for which in ("ref", "actual"):
-            assert f"{root}/joints/{q}/{which}" in data
-    # one row per logged sample, one instance per joint, the logged float64 values exactly
+    for q in ("position", "velocity", "acceleration", "jerk"):  # reference and simulation on one entity
+        assert {f"{root}/joints/{q}/{j}" for j in JOINTS} <= set(data)
+    # the reference torque is computed at <= 1000 samples: children `ref` and `actual` apart
+    assert {f"{root}/joints/torque/{j}/{w}" for j in JOINTS for w in ("ref", "actual")} <= set(data)
+    # one row per logged sample, one entity per joint, the logged float64 values exactly
     for which, expected in (("actual", log.q), ("ref", log.q_ref)):
-        t, values = _joints(data[f"{root}/joints/position/{which}"])
+        t, values = _joints(data, f"{root}/joints/position", which)
         np.testing.assert_allclose(t, log.t, atol=1e-9)
-        np.testing.assert_array_equal(np.array(values), expected)
-    _, qdd = _joints(data[f"{root}/joints/acceleration/actual"])
-    np.testing.assert_array_equal(np.array(qdd), log.qdd)
-    _, tau = _joints(data[f"{root}/joints/torque/actual"])
-    np.testing.assert_array_equal(np.array(tau), log.tau)
+        np.testing.assert_array_equal(values, expected)
+    np.testing.assert_array_equal(_joints(data, f"{root}/joints/acceleration", "actual")[1], log.qdd)
+    np.testing.assert_array_equal(_joints(data, f"{root}/joints/torque", "actual")[1], log.tau)
     # the reference jerk is the analytic one of `_reference` (q = a (1 - cos w t)), not a difference quotient
-    _, jerk = _joints(data[f"{root}/joints/jerk/ref"])
+    _, jerk = _joints(data, f"{root}/joints/jerk", "ref")
     a, w = np.array([0.6, 0.4, -0.5]), np.array([2.0, 3.0, 4.0])
-    np.testing.assert_allclose(np.array(jerk), -a * w**3 * np.sin(np.outer(log.t, w)), atol=1e-12)
-    t, err = _joints(data[f"{root}/joints/tracking_error"])
+    np.testing.assert_allclose(jerk, -a * w**3 * np.sin(np.outer(log.t, w)), atol=1e-12)
+    t, err = _joints(data, f"{root}/joints/tracking_error")
     assert len(err) == log.steps
-    np.testing.assert_allclose(np.array(err), log.q_ref - log.q, atol=1e-12)
+    np.testing.assert_allclose(err, log.q_ref - log.q, atol=1e-12)
     # unlimited jerk draws no limit; a finite velocity limit is constant at +/- the limit over the run
     assert not any(e.startswith("/limits/jerk") for e in data)
-    t, upper = _joints(data["/limits/velocity/upper"])
-    _, lower = _joints(data["/limits/velocity/lower"])
+    t, bounds = _joints(data, "/limits/velocity")
     np.testing.assert_allclose(t, [log.t[0], log.t[-1]], atol=1e-9)
-    assert upper.tolist() == [[0.5, 5.0, 5.0]] * 2
-    assert lower.tolist() == [[-0.5, -5.0, -5.0]] * 2
+    assert bounds.tolist() == [[[-0.5, 0.5], [-5.0, 5.0], [-5.0, 5.0]]] * 2
+    # the rigid test arm has no motor side: no deflection series
+    assert not any("/deflection" in e for e in data)
     for body in ("link1", "link2", "link3"):
         _, tr = _column(data[f"{root}/arm/{body}"], "Transform3D:translation")
         assert len(tr) == log.steps
@@ -623,7 +632,7 @@ def test_default_pose_rate_thins_3d_but_not_plots(robot, run, tmp_path) -> None:
     path = recording.write_recording(tmp_path / "p.rrd", scenario_name="s", robot=robot, results=[result])
     data = _read(path)
     t_pose, tr = _column(data["/p/arm/link3"], "Transform3D:translation")
-    t_plot, _ = _joints(data["/p/joints/position/actual"])
+    t_plot, _ = _joints(data, "/p/joints/position", "actual")
     assert len(t_plot) == log.steps
     # 100 Hz from a 1 kHz log: every 10th sample, with the last one kept
     np.testing.assert_allclose(t_pose, log.t[::10], atol=1e-9)
@@ -662,54 +671,51 @@ def test_documents_blueprint_and_reference_frames(written, run) -> None:
     )
 
 
-def _joint_views(path: Path) -> list[tuple[str, list[str], dict[str, str]]]:
-    """(name, contents, {entity: selector of its mapped field}) of every blueprint view with mappings."""
+def _joint_views(path: Path) -> list[tuple[str, list[str]]]:
+    """(name, contents) of every per-joint time-series view of the recording's blueprint;
+    and that no view maps or overrides a visualizer (each joint has its own entities)."""
     reader = RrdReader(path)
     views: dict[str, dict] = {}
     for chunk in reader.stream(store=reader.blueprints()[0]).to_chunks():
         parts = chunk.entity_path.split("/")
         if len(parts) < 3 or parts[1] != "view":
             continue
-        batch, view = chunk.to_record_batch(), views.setdefault(parts[2], {"mapped": {}})
-        for key, column in (("name", "ViewBlueprint:display_name"), ("contents", "ViewContents:query")):
+        batch, view = chunk.to_record_batch(), views.setdefault(parts[2], {})
+        assert "VisualizerInstruction:component_map" not in batch.schema.names
+        columns = (("name", "ViewBlueprint:display_name"), ("class", "ViewBlueprint:class_identifier"),
+                   ("contents", "ViewContents:query"))  # fmt: skip
+        for key, column in columns:
             if column in batch.schema.names:
                 view[key] = batch.column(column).to_pylist()[-1]
-        if "VisualizerInstruction:component_map" in batch.schema.names:
-            # .../ViewContents/overrides/{entity}/visualizers/{instruction id}
-            entity = "/" + "/".join(parts[5:-2])
-            (mapping,) = batch.column("VisualizerInstruction:component_map").to_pylist()[-1]
-            assert mapping["target"] == "Scalars:scalars"
-            assert mapping["source_component"] == JOINT_COMPONENT
-            view["mapped"][entity] = mapping["selector"]
-    return [(v["name"][0], v["contents"], v["mapped"]) for v in views.values() if v["mapped"]]
+    return [(v["name"][0], v["contents"]) for v in views.values()
+            if v["class"] == ["TimeSeries"] and "/joints/" in str(v.get("contents"))]  # fmt: skip
 
 
-def test_limits_only_where_limited_and_per_joint_views_map_their_joint(robot, run, tmp_path) -> None:
+def test_limits_only_where_limited_and_per_joint_views_show_their_joint(robot, run, tmp_path) -> None:
     log, ref = run
     limits = robot.limits.with_overrides({"jerk": [np.inf, 30.0, np.inf]})
     mixed = Robot(RobotSpec("test_arm", robot.spec.mjcf, JOINTS, limits, np.zeros(3), "ee"), robot.model)
     results = [PlannerResult(n, "sine", "ok", reference=ref, log=log) for n in ("a", "b")]
     path = recording.write_recording(tmp_path / "m.rrd", scenario_name="s", robot=mixed, results=results)
-    upper = _read(path)["/limits/jerk/upper"]
-    _, j2 = _joints(upper, ("j2",))
-    assert j2.ravel().tolist() == [30.0, 30.0]
-    _, rows = _column(upper, JOINT_COMPONENT)
-    assert all(set(row[0]) == {"j2"} for row in rows)  # unlimited joints have no field
+    data = _read(path)
+    assert "/limits/jerk/j1" not in data and "/limits/jerk/j3" not in data  # unlimited joints: none
+    _, j2 = _joints(data, "/limits/jerk", joints=("j2",))
+    assert j2.tolist() == [[[-30.0, 30.0]]] * 2
     views = _joint_views(path)
     # a grid of one view per joint for each of 5 quantities and the tracking error
-    assert sorted(name for name, _, _ in views) == sorted(JOINTS * 6)
-    for name, contents, mapped in views:
-        # every entity of the view is plotted through its field of this view's joint
-        assert mapped == dict.fromkeys(contents, f".{joint_field(name)}"), (name, mapped)
-        quantity = next(c.split("/")[3] for c in contents if c.startswith("/a/joints/"))
+    assert sorted(name for name, _ in views) == sorted(JOINTS * 6)
+    for name, contents in views:
+        quantity = contents[0].split("/")[3]
+        # each planner's series of this view's joint only (the entity and its children)
+        assert contents[:2] == [f"/{p}/joints/{quantity}/{name}/**" for p in ("a", "b")], contents
         if quantity == "tracking_error":
-            assert contents == ["/a/joints/tracking_error", "/b/joints/tracking_error"]
+            assert contents == contents[:2]
             continue
-        planners = [f"/{p}/joints/{quantity}/{w}" for p in ("a", "b") for w in ("ref", "actual")]
-        assert contents[:4] == planners
         # a limit is in a joint's plot exactly when that joint has it
         drawn = quantity != "jerk" or name == "j2"
-        assert contents[4:] == ([f"/limits/{quantity}/lower", f"/limits/{quantity}/upper"] if drawn else [])
+        assert contents[2:] == ([f"/limits/{quantity}/{name}"] if drawn else [])
+        for entity in contents[2:]:
+            assert entity in data
 
 
 def test_reference_torque_and_path_match_mujoco(robot, run, tmp_path) -> None:
@@ -719,7 +725,7 @@ def test_reference_torque_and_path_match_mujoco(robot, run, tmp_path) -> None:
     data = _read(
         recording.write_recording(tmp_path / "r.rrd", scenario_name="s", robot=robot, results=[result])
     )
-    t, tau = _joints(data["/p/joints/torque/ref"])
+    t, tau = _joints(data, "/p/joints/torque", "ref")
     _, strips = _column(data["/p/ee/path/reference"], "LineStrips3D:strips")
     path = np.array(strips[0][0])
     rows = np.round(t / 1e-3).astype(int)
@@ -800,7 +806,7 @@ def test_jerk_plots_show_what_the_table_measures(tmp_path) -> None:
     _, r, data = _record_planar2(tmp_path, "cubic", "[0.4, 0.2]", 0.5)
     metrics = r.metrics
     for which, key in (("ref", "peak_jerk_ref_rad_s3"), ("actual", "peak_jerk_sim_rad_s3")):
-        _, rows = _joints(data[f"/cubic/joints/jerk/{which}"], ("joint1", "joint2"))
+        _, rows = _joints(data, "/cubic/joints/jerk", which, ("joint1", "joint2"))
         peak = float(np.max(np.abs(np.array(rows))))
         assert peak == pytest.approx(getattr(metrics, key), rel=1e-9), which
     # At the stop sample: the step Δa = 6 h / T^2 of joint 0 over one 2 ms step, plus the

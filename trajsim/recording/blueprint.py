@@ -18,8 +18,8 @@ import numpy as np
 import rerun.blueprint as rrb
 
 from trajsim.recording.geometry import entity_part
-from trajsim.recording.mappings import JointMapping, MappedLayout
-from trajsim.recording.series import QUANTITIES, limit_bounds
+from trajsim.recording.layout_batch import BatchedBlueprint
+from trajsim.recording.series import QUANTITIES, joint_parts, limit_bounds
 from trajsim.results import PlannerResult
 from trajsim.sim.robot import Robot
 
@@ -38,8 +38,9 @@ def eye_pose(results: Sequence[PlannerResult]) -> tuple[np.ndarray, np.ndarray] 
     logs = [r.log for r in results if has_log(r)]
     if not logs:
         return None
-    points = np.concatenate([log.body_pos.reshape(-1, 3) for log in logs] + [np.zeros((1, 3))])
-    lo, hi = points.min(axis=0), points.max(axis=0)
+    flat = [log.body_pos.reshape(-1, 3) for log in logs]  # views: no copy of the logs
+    lo = np.minimum(np.min([f.min(axis=0) for f in flat], axis=0), 0.0)  # the base at the origin
+    hi = np.maximum(np.max([f.max(axis=0) for f in flat], axis=0), 0.0)
     centre = 0.5 * (lo + hi)
     size = max(float(np.max(hi - lo)), 0.2)  # a few cm of arm still needs some room around it
     return centre + 2.2 * size * _EYE_DIRECTION, centre
@@ -68,23 +69,13 @@ def has_log(result: PlannerResult) -> bool:
     return result.log is not None and result.log.steps > 0
 
 
-def _joint_grid(
-    name: str, joints: list[str], contents: list[list[str]], mappings: list[JointMapping]
-) -> rrb.Grid:
-    """One plot per joint j over the entities `contents[j]`, each plotting their joint-j component.
-
-    The plot picks its joint by a component mapping (added to `mappings`), since the viewer
-    applies a `SeriesLines.visible_series` default or override to every instance of an
-    entity alike: no view can pick one joint out of a multi-instance `Scalars` (seen in
-    the 0.41 web viewer: all joints drawn in the first plot, none in the others).
-    """
+def _joint_grid(name: str, joints: Sequence[str], contents: list[list[str]]) -> rrb.Grid:
+    """One plot per joint j over the entities `contents[j]` (each a joint's own series entity)."""
     views = []
     for j, joint in enumerate(joints):
         # One legend per grid (the first plot's): the same planners and colours in every plot.
         legend = rrb.PlotLegend(corner="LeftTop", visible=j == 0)
-        view = rrb.TimeSeriesView(origin="/", contents=contents[j], name=joint, plot_legend=legend)
-        mappings.append(JointMapping(view, joint, contents[j]))
-        views.append(view)
+        views.append(rrb.TimeSeriesView(origin="/", contents=contents[j], name=joint, plot_legend=legend))
     return rrb.Grid(*views, name=name, grid_columns=grid_columns(len(joints)))
 
 
@@ -95,6 +86,7 @@ class Logged:
     events: bool = True
     position_error: bool = True
     orientation_error: bool = False
+    deflection: bool = False
 
 
 _EE_PLOTS = (
@@ -140,13 +132,15 @@ def layout_tabs(
     if drawn:
         dof = len(robot.spec.joint_names)
         tabs += [TabLayout(name, "grid", (dof,)) for name in (*QUANTITIES, "tracking error")]
+        if any(logged.get(r.label, Logged()).deflection for r in drawn):
+            tabs.append(TabLayout("deflection", "grid", (dof,)))
         tabs.append(TabLayout("end effector", "rows", tuple(len(row) for row in _ee_rows(drawn, logged))))
     return tabs
 
 
 def build_blueprint(
     robot: Robot, results: Sequence[PlannerResult], logged: Mapping[str, Logged] | None = None
-) -> MappedLayout:
+) -> BatchedBlueprint:
     """Tabs: overview, one per quantity, tracking error, end effector (see the module docstring).
 
     `logged`: by label, what was logged beyond the joint series (default `Logged()`): a
@@ -173,22 +167,26 @@ def build_blueprint(
         rrb.TextDocumentView(origin="/metrics", name="metrics"),
     )
     tabs: list[rrb.Container] = [rrb.Horizontal(*columns, docs, name="overview")]
-    mappings: list[JointMapping] = []
     if drawn:
         joints = list(robot.spec.joint_names)
+        parts = joint_parts(joints)
         for quantity in QUANTITIES:
-            bounds = dict(zip(("lower", "upper"), limit_bounds(robot.limits, quantity), strict=True))
+            lower, upper = limit_bounds(robot.limits, quantity)
             contents = [
-                [f"{root}/joints/{quantity}/{which}" for _, root in drawn for which in ("ref", "actual")]
-                + [f"/limits/{quantity}/{which}" for which, b in bounds.items() if np.isfinite(b[j])]
-                for j in range(len(joints))
+                [f"{root}/joints/{quantity}/{p}/**" for _, root in drawn]
+                + ([f"/limits/{quantity}/{p}"] if np.isfinite(lower[j]) or np.isfinite(upper[j]) else [])
+                for j, p in enumerate(parts)
             ]
-            tabs.append(_joint_grid(quantity, joints, contents, mappings))
-        error = [f"{root}/joints/tracking_error" for _, root in drawn]
-        tabs.append(_joint_grid("tracking error", joints, [error] * len(joints), mappings))
+            tabs.append(_joint_grid(quantity, joints, contents))
+        error = [[f"{root}/joints/tracking_error/{p}/**" for _, root in drawn] for p in parts]
+        tabs.append(_joint_grid("tracking error", joints, error))
+        elastic = [root for r, root in drawn if logged.get(r.label, Logged()).deflection]
+        if elastic:
+            deflection = [[f"{root}/joints/deflection/{p}" for root in elastic] for p in parts]
+            tabs.append(_joint_grid("deflection", joints, deflection))
         ee_rows = _ee_rows([r for r, _ in drawn], logged)
         tabs.append(rrb.Vertical(
             *[rrb.Horizontal(*[rrb.TimeSeriesView(origin=e, name=n) for e, n in row]) for row in ee_rows],
             name="end effector",
         ))  # fmt: skip
-    return MappedLayout(rrb.Tabs(*tabs), collapse_panels=True, mappings=mappings)
+    return BatchedBlueprint(rrb.Tabs(*tabs), collapse_panels=True)

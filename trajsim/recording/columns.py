@@ -8,9 +8,6 @@ array already is contiguous in the right type.
 
 from __future__ import annotations
 
-import re
-from collections.abc import Sequence
-
 import numpy as np
 import pyarrow as pa
 import rerun as rr
@@ -91,35 +88,76 @@ def vectors_column(descriptor: rr.ComponentDescriptor, values: np.ndarray) -> rr
     )
 
 
-JOINT_COMPONENT = "joints:values"
-"""The component of a joint series entity: per row, a struct with one float64 field per joint."""
+_SCALARS = rr.Scalars.descriptor_scalars()
 
 
-def joint_field(joint: str) -> str:
-    """The struct field holding joint `joint` in `JOINT_COMPONENT`: the name with characters other
-    than letters, digits and `_` made `_` (and a leading `_` before a digit), so that a
-    selector `.{field}` picks it."""
-    field = re.sub(r"[^A-Za-z0-9_]", "_", joint.strip()) or "_"
-    return f"_{field}" if field[0].isdigit() else field
+def _field(entity: str, descriptor: rr.ComponentDescriptor, kind: pa.DataType) -> pa.Field:
+    """A record-batch column of `entity`'s component `descriptor`, named and tagged as Rerun reads it."""
+    metadata = {b"rerun:entity_path": entity, b"rerun:component": descriptor.component}
+    if descriptor.archetype:
+        metadata[b"rerun:archetype"] = descriptor.archetype
+    if descriptor.component_type:
+        metadata[b"rerun:component_type"] = descriptor.component_type
+    return pa.field(f"{entity}:{descriptor.component}", kind, metadata=metadata)
 
 
-def joint_columns(joints: Sequence[str], values: np.ndarray) -> list[rr.ComponentColumn]:
-    """The `JOINT_COMPONENT` column of `values` (T, dof): row k one struct of the dof joints' values.
+def send_scalars(rec: rr.RecordingStream, t: np.ndarray, entities: dict[str, np.ndarray]) -> None:
+    """`Scalars` of many entities at the same times `t` (s), in one `send_record_batch`: row k of
+    entity e holds the n instances `entities[e][k]` ((T, n) or (T,)).
 
-    Why a struct, not instances of one `Scalars` column: a plot picks one field of it through
-    a component mapping with a selector (`.joint3`, set per plot in the blueprint), while the
-    viewer applies a `SeriesLines.visible_series` default or override to all instances of an
-    entity alike (its first value), so no plot can pick instance j. Rows stay one per sample
-    (Rerun's cost is per row: a row id and a time each), with one offsets array, as before.
+    One call, however many entities: Rerun splits the batch into one chunk per entity
+    itself, while a `send_columns` per entity costs >= 0.1 ms of Python each, and a
+    trajsim recording has an entity per (planner, quantity, joint).
     """
-    values = np.asarray(values, dtype=np.float64)
-    if values.ndim != 2 or values.shape[1] != len(joints):
-        raise ValueError(f"`values` must be (T, {len(joints)}), got shape {values.shape}")
-    columns_major = np.ascontiguousarray(values.T)  # each joint's column contiguous: zero-copy below
-    fields = [joint_field(j) for j in joints]
-    if len(set(fields)) != len(fields):
-        raise ValueError(f"joint names collide as struct fields: {list(joints)}")
-    struct = pa.StructArray.from_arrays([pa.array(c, type=pa.float64()) for c in columns_major], names=fields)
-    offsets = np.arange(values.shape[0] + 1, dtype=np.int32)
-    descriptor = rr.ComponentDescriptor(JOINT_COMPONENT, archetype=JOINT_COMPONENT.split(":")[0])
-    return [rr.ComponentColumn(descriptor, _Batch(struct), offsets=offsets)]
+    if not entities:
+        return
+    nanos = np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
+    rows = nanos.shape[0]
+    fields = [pa.field(TIMELINE, pa.duration("ns"))]
+    columns: list[pa.Array] = [pa.array(nanos.astype("timedelta64[ns]"), type=pa.duration("ns"))]
+    offsets: dict[int, pa.Array] = {}
+    for entity, values in entities.items():
+        values = np.asarray(values, dtype=np.float64)
+        n = values.shape[1] if values.ndim == 2 else 1
+        if values.shape[0] != rows:
+            raise ValueError(f"`{entity}` has {values.shape[0]} rows, the times {rows}")
+        if n not in offsets:
+            offsets[n] = pa.array(np.arange(0, rows * n + 1, n, dtype=np.int32))
+        flat = pa.array(np.ascontiguousarray(values).reshape(-1), type=pa.float64())
+        column = pa.ListArray.from_arrays(offsets[n], flat)
+        fields.append(_field(entity, _SCALARS, column.type))
+        columns.append(column)
+    rec.send_record_batch(pa.RecordBatch.from_arrays(columns, schema=pa.schema(fields)), index=TIMELINE)
+
+
+def send_static(rec: rr.RecordingStream, entities: dict[str, rr.AsComponents]) -> None:
+    """Static archetypes of many entities (a series' style) in one `send_record_batch`: one
+    `rec.log` each costs ~0.15 ms, and every joint series entity has its style."""
+    fields: list[pa.Field] = []
+    columns: list[pa.Array] = []
+    for entity, archetype in entities.items():
+        for descriptor, column in _one_row_batches(archetype):
+            fields.append(_field(entity, descriptor, column.type))
+            columns.append(column)
+    if columns:
+        rec.send_record_batch(pa.RecordBatch.from_arrays(columns, schema=pa.schema(fields)), index=None)
+
+
+_ROWS: dict[int, tuple[rr.AsComponents, list[tuple[rr.ComponentDescriptor, pa.Array]]]] = {}
+
+
+def _one_row_batches(archetype: rr.AsComponents) -> list[tuple[rr.ComponentDescriptor, pa.Array]]:
+    """(descriptor, one-row list column) of each component of `archetype`, built once per object."""
+    key = id(archetype)
+    cached = _ROWS.get(key)
+    if cached is not None and cached[0] is archetype:
+        return cached[1]
+    if len(_ROWS) > 1024:  # styles are few (cached by `series.series_style`): a bound, not an eviction policy
+        _ROWS.clear()
+    built = []
+    for batch in archetype.as_component_batches():
+        values = batch.as_arrow_array()
+        offsets = pa.array(np.array([0, len(values)], dtype=np.int32))
+        built.append((batch.component_descriptor(), pa.ListArray.from_arrays(offsets, values)))
+    _ROWS[key] = (archetype, built)
+    return built

@@ -5,14 +5,15 @@ encoder thread compresses one planner's series while the next one simulates
 (`trajsim run` streams this way); `write_recording` records finished results.
 
 Everything time-varying is on the `sim_time` timeline (simulated seconds) and is
-sent with `send_columns`, one call per entity; geometry and styles are static.
+sent as columns (`send_columns`, or one record batch for many entities); geometry and
+styles are static.
 Entity paths, with `{p}` the planner's label (made path-safe: other characters
 than letters, digits and `_-.` become `_`):
 
     /scenario                              TextDocument (markdown): name and scenario text
     /metrics                               TextDocument (markdown): the metrics table
-    /limits/{quantity}/lower | upper       joints:values, a field per limited joint: two rows
-                                           spanning the run (absent if no joint has the limit)
+    /limits/{quantity}/{joint}             Scalars, an instance per finite bound (lower, upper):
+                                           two rows spanning the run (absent without the limit)
     /{p}/status                            TextDocument: kind, status, error
     /{p}/events                            TextLog: disturbances, goal changes, first limit
                                            violation per joint and quantity, first torque
@@ -27,17 +28,23 @@ than letters, digits and `_-.` become `_`):
     /{p}/ee/position_error_m               Scalars |p_ref - p| (m)
     /{p}/ee/orientation_error_rad          Scalars: rotation angle from reference to simulation
                                            (rad; pose references only)
-    /{p}/joints/{quantity}/ref | actual    joints:values: a struct per row, a float64 field per
-                                           joint (every logged sample), styled by a SeriesLines;
+    /{p}/joints/{quantity}/{joint}         Scalars: instance 0 the reference, 1 the simulation
+                                           (every logged sample; children ref | actual where
+                                           their times differ), styled by a SeriesLines;
                                            quantity in position, velocity, acceleration, jerk,
                                            torque (rad, rad/s, rad/s^2, rad/s^3, N m)
-    /{p}/joints/tracking_error             joints:values: q_ref - q (rad)
+    /{p}/joints/tracking_error/{joint}     Scalars: q_ref - q (rad)
+    /{p}/joints/tracking_error/{joint}/window
+                                           Scalars, two rows over the residual-vibration
+                                           window (from the reference's end to the log's):
+                                           the error's least and greatest value there
+    /{p}/joints/deflection/{joint}         Scalars: q - q_motor (rad), elastic joints only
 
 The blueprint (`trajsim.recording.blueprint`) compares planners in place: per
 quantity a grid of one plot per joint, each showing every planner's reference
-and simulation of that joint and its limits (each plot maps its joint's
-field to the series' scalars); a tracking-error grid likewise; the 3D arms
-side by side.
+and simulation of that joint and its limits (the entities of that joint); a
+tracking-error grid likewise, with each planner's residual-vibration window; with
+elastic joints a deflection grid; the 3D arms side by side.
 
 Rerun stores geometry (translations, quaternions, line-strip points) as float32;
 every `Scalars` series is float64 (Rerun's `Scalars` type), so the
@@ -77,11 +84,12 @@ from trajsim.recording.columns import TimeIndex, scalars_column, time_column
 from trajsim.recording.geometry import Geometry, arm_geometry, log_arm_geometry, log_body_poses, log_ee
 from trajsim.recording.series import (
     derived_series,
+    is_elastic,
     limit_events,
     log_events,
+    log_joint_errors,
     log_joint_series,
     log_limits,
-    log_tracking_error,
     logged_series,
 )
 from trajsim.results import Event, PlannerResult
@@ -136,8 +144,9 @@ def _log_planner(
     times = TimeIndex()
     series = logged_series(result)
     joints = robot.spec.joint_names
-    log_joint_series(rec, root, index, result.label, joints, series, times)
-    log_tracking_error(rec, root, index, result.label, joints, log, times)
+    complete = {q: parts for q, parts in series.items() if len(parts) == 2}
+    log_joint_series(rec, root, index, result.label, joints, complete)
+    log_joint_errors(rec, root, index, result.label, joints, result)
     log_arm_geometry(rec, root, geometry)
     log_body_poses(rec, root, robot.model, log, pose_rate_hz)
     derived, joint_ref_path = derived_series(result, robot)
@@ -145,9 +154,9 @@ def _log_planner(
     position_error, orientation_error = log_ee(
         rec, root, log, pose_ref, joint_ref_path if pose_ref is None else pose_ref.position, times
     )
-    log_joint_series(rec, root, index, result.label, joints, derived, times)
     for quantity, parts in derived.items():
         series.setdefault(quantity, {}).update(parts)
+    log_joint_series(rec, root, index, result.label, joints, {q: series[q] for q in derived})
     events += limit_events(series, robot)
     if log.diverged_at is not None and not any(e.kind == "divergence" for e in events):
         events.append(Event(float(log.diverged_at), "divergence", log.divergence or "simulation diverged"))
@@ -156,7 +165,7 @@ def _log_planner(
     if events:
         marks = sorted(e.time_s for e in events)
         rec.send_columns(f"{root}/events/marker", [time_column(marks)], scalars_column(np.ones(len(marks))))
-    return Logged(bool(events), position_error, orientation_error)
+    return Logged(bool(events), position_error, orientation_error, deflection=is_elastic(log))
 
 
 class Recording:

@@ -1,18 +1,24 @@
 r"""Joint time series and timeline events for a Rerun recording, all sent as columns.
 
-One entity per (planner, quantity, reference | simulation) holds every joint
-as one struct per row with a float64 field per joint (`joints:values`, see
-`recording.columns.joint_columns`), one row per sample:
-`{r}/joints/{quantity}/ref` and `.../actual`, plus `{r}/joints/tracking_error`
-($q_{ref} - q$, rad). The limits, shared by all planners, are
-`/limits/{quantity}/lower | upper`: two rows spanning the run, a field for
-each joint that has the limit (none for an unlimited joint).
+One entity per (planner, quantity, joint), so that a per-joint plot is just the
+entities of its joint: `{r}/joints/{quantity}/{joint}` holds, per logged sample,
+two `Scalars` instances, the reference (0) and the simulation (1), styled by one
+`SeriesLines` with an entry each; where the two have different times (a reference
+torque computed at fewer samples) they are the children `.../{joint}/ref` and
+`.../{joint}/actual`. Also per joint: `{r}/joints/tracking_error/{joint}`
+($q_{ref} - q$, rad) with its child `window` (the residual-vibration window, two
+lines at the error's least and greatest value there), and with elastic joints
+`{r}/joints/deflection/{joint}` ($q - q_{motor}$, rad). The limits, shared by all
+planners, are `/limits/{quantity}/{joint}`: two rows spanning the run, an instance
+per finite bound (lower, upper), absent for a joint without the limit.
 
-Why one entity for all joints: every Rerun row carries a 16-byte row id and an
-8-byte time, and every `send_columns` call costs >= 0.1 ms, so one row of dof
-components per sample cuts both by dof x against an entity per joint; a
-per-joint plot maps its joint's field to the series' scalars (a component
-mapping with a selector, in the blueprint: `trajsim.recording.blueprint`).
+Why so: the viewer applies a `SeriesLines.visible_series` default or override to
+every instance of an entity alike (its first value), so no view can pick joint j
+out of a (T, dof) series; the alternative, a component mapping per (plot, entity)
+in the blueprint, costs two blueprint entities each (~600 for a 3-planner Panda
+layout, ~0.1 s to write). Every series is sent in one `send_record_batch` per
+distinct times (`recording.columns.send_scalars`): Rerun splits it into one chunk
+per entity itself, so the entity count costs rows, not Python calls.
 """
 
 from __future__ import annotations
@@ -25,8 +31,10 @@ import rerun as rr
 
 from trajsim.limits import KINDS, JointLimits
 from trajsim.metrics.smoothness import sim_jerk
+from trajsim.metrics.vibration import settle_start
 from trajsim.metrics.violations import SATURATION_TOLERANCE
-from trajsim.recording.columns import TimeIndex, joint_columns, time_column
+from trajsim.recording.columns import send_scalars, send_static, time_column
+from trajsim.recording.geometry import entity_part
 from trajsim.results import Event, PlannerResult
 from trajsim.sim.dynamics import reference_dynamics
 from trajsim.sim.log import SimLog
@@ -135,73 +143,158 @@ def limit_bounds(limits: JointLimits, quantity: str) -> tuple[np.ndarray, np.nda
 
 
 @lru_cache(maxsize=256)
-def series_style(rgb: tuple[int, int, int], name: str, width: float) -> rr.SeriesLines:
-    """Line style of a joint series entity: one colour, legend name and width for every joint's plot.
+def series_style(
+    colors: tuple[tuple[int, int, int], ...], names: tuple[str, ...], widths: tuple[float, ...]
+) -> rr.SeriesLines:
+    """Line style of a joint series entity, an entry per instance (reference, simulation).
 
-    Cached: a planner's style repeats for every quantity, and building the
-    archetype costs ~8x logging a built one.
+    Cached: a planner's styles repeat for every quantity and joint, and building the
+    archetype costs ~8x sending a built one.
     """
-    return rr.SeriesLines(colors=[rgb], names=[name], widths=[width])
+    return rr.SeriesLines(colors=list(colors), names=list(names), widths=list(widths))
 
 
-def _style(rec: rr.RecordingStream, path: str, rgb: tuple[int, int, int], name: str, width: float) -> None:
-    rec.log(path, series_style(rgb, name, width), static=True)
+def _pair_style(index: int, label: str) -> rr.SeriesLines:
+    return series_style((planner_rgb(index, reference=True), planner_rgb(index)),
+                        (f"{label} reference", f"{label} simulation"), (1.0, 1.5))  # fmt: skip
+
+
+def _one_style(index: int, label: str, *, reference: bool = False) -> rr.SeriesLines:
+    return series_style((planner_rgb(index, reference=reference),), (label,), (1.0 if reference else 1.5,))
+
+
+def joint_entity(root: str, quantity: str, joint: str) -> str:
+    """The entity of one joint's `quantity` series: `{root}/joints/{quantity}/{joint}`, path-safe."""
+    return f"{root}/joints/{quantity}/{entity_part(joint)}"
+
+
+def joint_parts(joints: Sequence[str]) -> list[str]:
+    """The joints' entity-path segments; raises ValueError when two collide once made path-safe."""
+    parts = [entity_part(j) for j in joints]
+    if len(set(parts)) != len(parts):
+        raise ValueError(f"joint names collide as entity paths: {list(joints)}")
+    return parts
+
+
+class JointBatches:
+    """Per-joint series gathered by their times and sent in one record batch per distinct times,
+    with every entity's style in one static batch (`recording.columns.send_scalars`/`send_static`)."""
+
+    def __init__(self) -> None:
+        self._by_times: list[tuple[np.ndarray, dict[str, np.ndarray]]] = []
+        self._styles: dict[str, rr.AsComponents] = {}
+
+    def add(self, entity: str, t: np.ndarray, values: np.ndarray, style: rr.AsComponents) -> None:
+        """`values` (T, n) or (T,) at times `t` (T,) on `entity`, drawn in `style`."""
+        for times, entities in self._by_times:
+            if t is times or (t.shape == times.shape and np.array_equal(t, times)):
+                entities[entity] = values
+                break
+        else:
+            self._by_times.append((t, {entity: values}))
+        self._styles[entity] = style
+
+    def add_joints(
+        self, entities: Sequence[str], t: np.ndarray, values: np.ndarray, style: rr.AsComponents
+    ) -> None:
+        """`values` (T, dof) or (T, dof, n): joint j's on `entities[j]`."""
+        columns = np.ascontiguousarray(np.moveaxis(values, 1, 0))  # each joint's rows contiguous
+        for entity, column in zip(entities, columns, strict=True):
+            self.add(entity, t, column, style)
+
+    def send(self, rec: rr.RecordingStream) -> None:
+        send_static(rec, self._styles)
+        for t, entities in self._by_times:
+            send_scalars(rec, t, entities)
+        self._by_times, self._styles = [], {}
 
 
 def log_joint_series(
-    rec: rr.RecordingStream,
-    root: str,
-    index: int,
-    label: str,
-    joints: Sequence[str],
-    series: Series,
-    times: TimeIndex,
+    rec: rr.RecordingStream, root: str, index: int, label: str, joints: Sequence[str], series: Series
 ) -> None:
-    """Every (quantity, ref | actual) present in `series` (part or all of `joint_series`), one call each.
+    """Every quantity of `series` (part or all of `joint_series`, each with "ref" and "actual"),
+    an entity per joint (`joint_entity`): instance 0 the reference, 1 the simulation.
 
-    `index` picks the planner's colour, `label` its legend name, `joints` the component
-    names; `times` builds each distinct time column once.
+    Where reference and simulation have different times (a reference torque at fewer
+    samples), they go to the joint entity's children `ref` and `actual` instead.
+    `index` picks the planner's colour, `label` its legend name.
     """
-    for quantity, parts in series.items():
-        for which, (t, values) in parts.items():
-            path = f"{root}/joints/{quantity}/{which}"
-            is_ref = which == "ref"
-            name = f"{label} {'reference' if is_ref else 'simulation'}"
-            _style(rec, path, planner_rgb(index, reference=is_ref), name, 1.0 if is_ref else 1.5)
-            rec.send_columns(path, times(t), joint_columns(joints, values))
+    batches, parts = JointBatches(), joint_parts(joints)
+    for quantity, pair in series.items():
+        (t_ref, ref), (t_sim, sim) = pair["ref"], pair["actual"]
+        entities = [f"{root}/joints/{quantity}/{p}" for p in parts]
+        if t_ref is t_sim or (t_ref.shape == t_sim.shape and np.array_equal(t_ref, t_sim)):
+            batches.add_joints(entities, t_sim, np.stack([ref, sim], axis=-1), _pair_style(index, label))
+            continue
+        batches.add_joints([f"{e}/ref" for e in entities], t_ref, ref,
+                           _one_style(index, f"{label} reference", reference=True))  # fmt: skip
+        batches.add_joints([f"{e}/actual" for e in entities], t_sim, sim,
+                           _one_style(index, f"{label} simulation"))  # fmt: skip
+    batches.send(rec)
 
 
-def log_tracking_error(
-    rec: rr.RecordingStream,
-    root: str,
-    index: int,
-    label: str,
-    joints: Sequence[str],
-    log: SimLog,
-    times: TimeIndex,
+def is_elastic(log: SimLog) -> bool:
+    """Whether `log` has a motor side apart from its link side (elastic joints): a rigid arm's
+    `q_motor` is None or the very array `q` (`SimLog`)."""
+    return log.q_motor is not None and log.q_motor is not log.q
+
+
+def settle_window(result: PlannerResult) -> int | None:
+    """Index of the log's first sample in the residual-vibration window (from the reference's
+    nominal end, `metrics.duration_s`, to the log's end; `metrics.vibration`), or None
+    without metrics or when the log ends before it."""
+    log = result.log
+    if result.metrics is None or log is None or log.steps == 0:
+        return None
+    k0 = settle_start(log.t, result.metrics.duration_s)
+    return k0 if k0 < log.steps else None
+
+
+def log_joint_errors(
+    rec: rr.RecordingStream, root: str, index: int, label: str, joints: Sequence[str], result: PlannerResult
 ) -> None:
-    """`q_ref - q` (rad) at the log's times, a component per joint."""
-    path = f"{root}/joints/tracking_error"
-    _style(rec, path, planner_rgb(index), label, 1.5)
-    rec.send_columns(path, times(log.t), joint_columns(joints, log.q_ref - log.q))
+    """Per joint: the tracking error `q_ref - q` (rad) at the log's times; the residual-vibration
+    window as two lines over it at the error's least and greatest value there (their distance
+    is the joint's peak-to-peak `residual_vibration_rad` reads); and with elastic joints the
+    deflection `q - q_motor` (rad, link minus motor side)."""
+    log = _log_of(result)
+    batches, parts = JointBatches(), joint_parts(joints)
+    error = log.q_ref - log.q
+    entities = [f"{root}/joints/tracking_error/{p}" for p in parts]
+    batches.add_joints(entities, log.t, error, _one_style(index, label))
+    k0 = settle_window(result)
+    if k0 is not None:
+        window = error[k0:]
+        bounds = np.stack([np.tile(window.min(axis=0), (2, 1)), np.tile(window.max(axis=0), (2, 1))], axis=-1)
+        style = series_style((planner_rgb(index, reference=True),) * 2,
+                             (f"{label} window min", f"{label} window max"),
+                             (2.0, 2.0))  # fmt: skip
+        batches.add_joints([f"{e}/window" for e in entities], log.t[[k0, -1]], bounds, style)
+    if is_elastic(log):
+        entities = [f"{root}/joints/deflection/{p}" for p in parts]
+        batches.add_joints(entities, log.t, log.q - log.q_motor, _one_style(index, label))
+    batches.send(rec)
 
 
 def log_limits(
     rec: rr.RecordingStream, limits: JointLimits, joints: Sequence[str], span_s: tuple[float, float]
 ) -> None:
-    """Each quantity's finite limits as two-row constant series over `span_s`, a field for
-    each joint that has the limit (`limit_bounds`); nothing for a quantity no joint limits."""
+    """Each quantity's finite limits as two-row constant series over `span_s` on
+    `/limits/{quantity}/{joint}`, an instance per finite bound (lower, upper; `limit_bounds`);
+    nothing for a joint without the limit."""
     t = np.array(span_s, dtype=float)
+    batches, parts = JointBatches(), joint_parts(joints)
     for quantity in QUANTITIES:
-        for which, bound in zip(("lower", "upper"), limit_bounds(limits, quantity), strict=True):
-            bound = np.asarray(bound, dtype=float)
-            limited = np.flatnonzero(np.isfinite(bound))
-            if not limited.size:
+        lower, upper = (np.asarray(b, dtype=float) for b in limit_bounds(limits, quantity))
+        for j, part in enumerate(parts):
+            bounds = [(b[j], f"{which} limit") for b, which in ((lower, "lower"), (upper, "upper"))
+                      if np.isfinite(b[j])]  # fmt: skip
+            if not bounds:
                 continue
-            path = f"/limits/{quantity}/{which}"
-            _style(rec, path, _LIMIT_RGB, f"{which} limit", 1.0)
-            rows = np.tile(bound[limited], (2, 1))
-            rec.send_columns(path, [time_column(t)], joint_columns([joints[j] for j in limited], rows))
+            values, names = zip(*bounds, strict=True)
+            style = series_style((_LIMIT_RGB,) * len(names), tuple(names), (1.0,) * len(names))
+            batches.add(f"/limits/{quantity}/{part}", t, np.tile(values, (2, 1)), style)
+    batches.send(rec)
 
 
 def _joints_outside(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
