@@ -787,13 +787,16 @@ kind = "{kind}"
 """
 
 
-def _record_planar2(tmp_path: Path, kind: str, goal: str, duration: float, controller: str = ""):
+def _record_planar2(
+    tmp_path: Path, kind: str, goal: str, duration: float, controller: str = "", plant: str = ""
+):
     """Run one planner's planar2 move from rest at 0 and record it: (robot, result, entities read back)."""
     from trajsim.pipeline.run import run_scenario
     from trajsim.scenario.parse import load_scenario
 
     scenario = tmp_path / "p.toml"
-    scenario.write_text(PLANAR2.format(kind=kind, goal=goal, duration=duration, controller=controller))
+    text = PLANAR2.format(kind=kind, goal=goal, duration=duration, controller=controller)
+    scenario.write_text(f"{text}\n{plant}\n")
     robot, result = run_scenario(load_scenario(scenario))
     r = result.planners[kind]
     path = recording.write_recording(tmp_path / "p.rrd", scenario_name="p", robot=robot, results=[r])
@@ -874,3 +877,38 @@ def test_torque_saturation_is_an_event_at_its_first_sample(tmp_path) -> None:
     assert first, "the quintic must saturate a joint for this test"
     assert [t for t, _ in saturated] == pytest.approx(sorted(first.values()), abs=1e-9)
     assert "joint1 torque saturated at" in saturated[0][1]
+
+
+def test_deflection_and_residual_window_per_joint_are_what_the_metrics_read(tmp_path) -> None:
+    """Elastic planar2 ([plant] realistic): each joint's deflection is q - q_motor, and its window
+    lines span the settle window at the least and greatest error there, whose widest gap over
+    the joints is `residual_vibration_rad` (and the largest deflection `deflection_max_rad`)."""
+    realistic = '[plant]\npreset = "realistic"'
+    _, r, data = _record_planar2(tmp_path, "quintic", "[0.4, 0.2]", 0.4, plant=realistic)
+    log, metrics, joints = r.log, r.metrics, ("joint1", "joint2")
+    t, deflection = _joints(data, "/quintic/joints/deflection", joints=joints)
+    np.testing.assert_allclose(t, log.t, atol=1e-9)
+    np.testing.assert_array_equal(deflection, log.q - log.q_motor)
+    assert np.abs(deflection).max() == pytest.approx(metrics.deflection_max_rad, rel=1e-12)
+    assert metrics.deflection_max_rad > 1e-5  # elastic: there is a deflection to see
+    k0 = int(np.searchsorted(log.t, 0.4 - 1e-9))  # the first sample at the reference's end (0.4 s)
+    error = (log.q_ref - log.q)[k0:]
+    spans = []
+    for j, joint in enumerate(joints):
+        t, rows = _column(data[f"/quintic/joints/tracking_error/{joint}/window"], "Scalars:scalars")
+        np.testing.assert_allclose(t, [log.t[k0], log.t[-1]], atol=1e-9)
+        assert rows == [[error[:, j].min(), error[:, j].max()]] * 2
+        spans.append(rows[0][1] - rows[0][0])
+    assert max(spans) == pytest.approx(metrics.residual_vibration_rad, rel=1e-12)
+    assert metrics.residual_vibration_rad > 0.0
+
+
+def test_a_rigid_arm_has_no_deflection_tab_an_elastic_one_has(robot, run) -> None:
+    from trajsim.recording.blueprint import Logged, layout_tabs
+
+    log, ref = run
+    result = [PlannerResult("a", "sine", "ok", reference=ref, log=log)]
+    names = [t.name for t in layout_tabs(robot, result)]
+    assert "deflection" not in names and names[-2:] == ["tracking error", "end effector"]
+    names = [t.name for t in layout_tabs(robot, result, {"a": Logged(deflection=True)})]
+    assert names[-3:] == ["tracking error", "deflection", "end effector"]

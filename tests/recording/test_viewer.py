@@ -18,7 +18,15 @@ from trajsim.pipeline.run import iter_scenario, load_scenario_robot
 from trajsim.recording.blueprint import TabLayout, grid_columns
 from trajsim.recording.record import Recording
 from trajsim.recording.series import planner_rgb
-from trajsim.recording.viewer import VIEWPORT, browser_missing, check_tab, screenshot_tabs, tab_bar
+from trajsim.recording.viewer import (
+    TEST_VIEWPORT,
+    TIME_PANEL_PX,
+    VIEWPORT,
+    browser_missing,
+    check_tab,
+    screenshot_tabs,
+    tab_bar,
+)
 from trajsim.scenario import load_scenario
 
 QUICKSTART = Path(__file__).resolve().parents[2] / "scenarios" / "quickstart.toml"
@@ -46,7 +54,7 @@ def test_every_tab_of_quickstart_draws_in_the_web_viewer(quickstart_rrd, tmp_pat
     path, tabs, drawn = quickstart_rrd
     assert [t.name for t in tabs] == ["overview", "position", "velocity", "acceleration", "jerk", "torque",
                                       "tracking error", "end effector"]  # fmt: skip
-    shots = screenshot_tabs(path, tmp_path, tabs, drawn, timeout_s=240.0)
+    shots = screenshot_tabs(path, tmp_path, tabs, drawn, timeout_s=240.0, viewport=TEST_VIEWPORT)
     assert [s.tab.name for s in shots] == [t.name for t in tabs]  # every tab visited
     failed = {s.tab.name: s.problems for s in shots if s.problems}
     assert not failed, f"{failed} (screenshots in {tmp_path})"
@@ -68,7 +76,7 @@ def _page() -> np.ndarray:
 def _grid_cells(count: int) -> list[tuple[int, int, int, int]]:
     """The cells `check_tab` expects a grid of `count` plots in (below the tab bar, above the time panel)."""
     width, height = VIEWPORT
-    top, bottom = BAR_ROW + int(0.02 * height), height - int(0.045 * height)
+    top, bottom = BAR_ROW + 16, height - TIME_PANEL_PX
     columns = grid_columns(count)
     rows = -(-count // columns)
     w, h = width / columns, (bottom - top) / rows

@@ -189,4 +189,7 @@ def build_blueprint(
             *[rrb.Horizontal(*[rrb.TimeSeriesView(origin=e, name=n) for e, n in row]) for row in ee_rows],
             name="end effector",
         ))  # fmt: skip
-    return BatchedBlueprint(rrb.Tabs(*tabs), collapse_panels=True)
+    # Following the data: a finished file opens at its end (every plot whole, each arm at its final
+    # pose) and is not played through, which a software-rendered viewer would redraw for seconds.
+    time_panel = rrb.TimePanel(state="collapsed", play_state="following")
+    return BatchedBlueprint(rrb.Tabs(*tabs), time_panel, collapse_panels=True)

@@ -50,6 +50,12 @@ CHROMIUM_ARGS = (
     "--no-first-run",
 )
 VIEWPORT = (1280, 800)
+"""The browser's viewport (CSS px) for screenshots a reviewer reads (`trajsim bench --viewer`)."""
+TEST_VIEWPORT = (960, 600)
+"""A smaller one for the suite: SwiftShader's time per frame grows with the pixels drawn
+(~2x from 960 x 600 to 1280 x 800, measured), and a tab costs about one frame."""
+TOP_PANEL_PX = 36  # the viewer's top panel, and below, the tab bar (CSS px, at any viewport)
+TIME_PANEL_PX = 36  # the collapsed time panel at the bottom
 _AXIS_RGB = ((230, 40, 40), (40, 200, 40), (40, 80, 230))  # recording.geometry's x, y, z colours
 _PATH_RGB = ((255, 140, 0), (60, 120, 255))  # the end-effector paths in the 3D views
 _COLOUR_TOLERANCE = 45.0  # RGB distance: anti-aliased lines stay within it of their colour
@@ -161,10 +167,9 @@ def tab_bar(image: np.ndarray) -> tuple[int, list[tuple[int, int]]] | None:
     merged across the gaps inside a label ("tracking error"), split at the wider gaps
     between labels.
     """
-    height = image.shape[0]
     luma = _luminance(image)
-    top = int(0.045 * height)  # below the top panel (~35 of 800 points)
-    band = luma[top : int(0.15 * height)]
+    top = TOP_PANEL_PX  # below the top panel; the viewer's panels keep their size in any viewport
+    band = luma[top : top + 84]
     background = np.median(band)
     text = np.abs(band - background) > 100
     rows = np.flatnonzero(text.any(axis=1))
@@ -186,7 +191,7 @@ def tab_bar(image: np.ndarray) -> tuple[int, list[tuple[int, int]]] | None:
 def _viewport(image: np.ndarray, bar_row: int) -> tuple[int, int, int, int]:
     """(x0, y0, x1, y1) of the area below the tab bar and above the time panel."""
     height, width = image.shape[:2]
-    return 0, bar_row + int(0.02 * height), width, height - int(0.045 * height)
+    return 0, bar_row + 16, width, height - TIME_PANEL_PX
 
 
 def _cells(box: tuple[int, int, int, int], columns: int, rows: int) -> list[tuple[int, int, int, int]]:
@@ -283,8 +288,9 @@ def screenshot_tabs(
 ) -> list[TabShot]:
     """Serve `rrd`, open it in headless Chromium, click every tab and screenshot it into `out_dir`.
 
-    Each tab is screenshotted until its checks pass or the time is up (polling: the viewer
-    draws in its own time); the last screenshot is kept either way, as `NN-{tab}.png`.
+    Each tab is screenshotted until its checks pass on a screenshot like the one before (the
+    viewer done drawing) or the time is up (polling: the viewer draws in its own time); the
+    last screenshot is kept either way, as `NN-{tab}.png`.
     Raises `TimeoutError` when the viewer never shows the expected tab bar.
     """
     from playwright.sync_api import sync_playwright
@@ -321,10 +327,12 @@ def screenshot_tabs(
                     page.mouse.click((x0 + x1) / 2.0, float(row))
                     image = _png(page)
                 while True:
+                    # Until it passes and the viewer is done drawing (two screenshots alike: the data
+                    # all loaded, no plot still rescaling); a screenshot of an idle page is cheap.
+                    previous, image = image, _png(page)
                     problems = check_tab(image, tab, row, planners)
-                    if not problems or monotonic() > deadline:
+                    if (not problems and np.array_equal(image, previous)) or monotonic() > deadline:
                         break
-                    image = _png(page)
                 path = out / f"{k:02d}-{tab.name.replace(' ', '_')}.png"
                 _save(image, path)
                 shots.append(TabShot(tab, path, problems))
