@@ -224,7 +224,10 @@ def log_joint_series(
         (t_ref, ref), (t_sim, sim) = pair["ref"], pair["actual"]
         entities = [f"{root}/joints/{quantity}/{p}" for p in parts]
         if t_ref is t_sim or (t_ref.shape == t_sim.shape and np.array_equal(t_ref, t_sim)):
-            batches.add_joints(entities, t_sim, np.stack([ref, sim], axis=-1), _pair_style(index, label))
+            pairs = np.empty((len(parts), t_sim.shape[0], 2))  # joint-major: one copy, no transpose after
+            pairs[..., 0], pairs[..., 1] = ref.T, sim.T
+            for entity, rows in zip(entities, pairs, strict=True):
+                batches.add(entity, t_sim, rows, _pair_style(index, label))
             continue
         batches.add_joints([f"{e}/ref" for e in entities], t_ref, ref,
                            _one_style(index, f"{label} reference", reference=True))  # fmt: skip

@@ -283,7 +283,7 @@ def screenshot_tabs(
     tabs: Sequence[TabLayout],
     planners: int,
     *,
-    timeout_s: float = 120.0,
+    timeout_s: float = 240.0,
     viewport: tuple[int, int] = VIEWPORT,
 ) -> list[TabShot]:
     """Serve `rrd`, open it in headless Chromium, click every tab and screenshot it into `out_dir`.
