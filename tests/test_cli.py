@@ -209,7 +209,7 @@ def test_interrupted_run_records_the_finished_planners(tmp_path: Path, monkeypat
     assert main(["run", str(write(tmp_path, SCENARIO)), "--rrd", str(rrd), "--json", str(out)]) == 130
     assert set(json.loads(out.read_text())["planners"]) == {"quintic"}
     entities = _read_entities(rrd)
-    assert "/quintic/joints/position/actual" in entities and not any(e.startswith("/cubic") for e in entities)
+    assert "/quintic/joints/position/joint1" in entities and not any(e.startswith("/cubic") for e in entities)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json", "r.rrd", "s.toml"]
     size = f"{rrd.stat().st_size / 1e6:.1f} MB"
     wrote = rf"wrote {re.escape(str(rrd))} \({size}; recording took \d+\.\d\d s\)"

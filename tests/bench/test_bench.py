@@ -381,12 +381,12 @@ def test_rrd_writes_each_scenarios_recording_and_links_it(first_run, capsys) -> 
         path = out / entry["recording"]
         verify_rrd(path)
         chunks = list(RrdReader(path).stream().to_chunks())
-        # Each planner's joint positions, every simulated sample (0.17 s at 2 ms).
+        # Each planner's joint positions (an entity per joint), every simulated sample (0.17 s at 2 ms).
         steps: dict[str, int] = {}
         for c in chunks:
-            if c.entity_path.endswith("/joints/position/actual") and not c.is_static:
+            if "/joints/position/" in c.entity_path and not c.is_static:
                 steps[c.entity_path] = steps.get(c.entity_path, 0) + c.num_rows
-        assert steps == {"/quintic/joints/position/actual": 86, "/cubic/joints/position/actual": 86}
+        assert steps == {f"/{p}/joints/position/joint{j}": 86 for p in ("quintic", "cubic") for j in (1, 2)}
         assert f"- recording: [{stem}/{stem}.rrd]({stem}/{stem}.rrd)" in summary
         assert sorted(p.name for p in (out / stem).iterdir()) == [f"{stem}.rrd"]  # no temporary left
     # Without --rrd nothing is recorded.
