@@ -166,6 +166,22 @@ class PiecewisePolynomial:
         self._t1 = float(x[-1])
 
     @classmethod
+    def _unchecked(cls, breakpoints: np.ndarray, coefficients: np.ndarray):
+        """An instance of `cls` from arrays valid by construction, without `__init__`'s checks.
+
+        For planners whose pieces are strictly increasing and finite by how they are built (a
+        float array (m + 1,) and a C-contiguous float array (k, m, dof)): for a small motion the
+        checks and scipy's own cost more than the plan. A subclass sets its own fields after.
+        """
+        from scipy.interpolate import PPoly
+
+        self = object.__new__(cls)
+        self._pp = PPoly.construct_fast(coefficients, breakpoints, extrapolate=False)
+        self._derivs = [self._pp]
+        self._t0, self._t1 = float(breakpoints[0]), float(breakpoints[-1])
+        return self
+
+    @classmethod
     def from_ppoly(cls, pp: PPoly) -> PiecewisePolynomial:
         """Wrap a scipy PPoly (e.g. a CubicSpline) whose values are (dof,) vectors."""
         return cls(pp.x, pp.c)

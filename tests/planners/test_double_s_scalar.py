@@ -116,10 +116,13 @@ def test_zero_displacement_is_a_hold_on_both_paths():
     assert dur[0, 3] == pytest.approx(t[0], rel=1e-12)
 
 
-def test_moving_rows_and_large_batches_take_the_batch_path():
+def test_near_moving_rows_and_large_batches_take_the_batch_path():
     one = np.ones(4)
     assert sync_._Rows(one, 0 * one, 0 * one, one, one, one).scalar()
-    assert not sync_._Rows(one, 0.1 * one, 0 * one, one, one, one).scalar()
+    # moving with |D| beyond w^2 + 2w (w = 0.1 here: 0.21): far, scalar; one row within it: batch
+    assert sync_._Rows(one, 0.1 * one, 0 * one, one, one, one).scalar()
+    near = np.array([1.0, 1.0, 0.2, 1.0])
+    assert not sync_._Rows(near, 0.1 * one, 0 * one, one, one, one).scalar()
     big = np.ones(sync_.SCALAR_MAX_ROWS + 1)
     assert not sync_._Rows(big, 0 * big, 0 * big, big, big, big).scalar()
 

@@ -18,15 +18,25 @@ import numpy as np
 
 
 def integrate(p0, v0, a0, durations, jerks):
-    """Start states (p, v, a), each (dof, K + 1), of every segment and the end."""
-    dof, k = durations.shape
-    p, v, a = (np.empty((dof, k + 1)) for _ in range(3))
-    p[:, 0], v[:, 0], a[:, 0] = p0, v0, a0
-    for s in range(k):
-        h, j = durations[:, s], jerks[:, s]
-        p[:, s + 1] = p[:, s] + h * (v[:, s] + h * (a[:, s] / 2 + h * j / 6))
-        v[:, s + 1] = v[:, s] + h * (a[:, s] + h * j / 2)
-        a[:, s + 1] = a[:, s] + h * j
+    """Start states (p, v, a), each (dof, K + 1), of every segment and the end.
+
+    Running sums of per-segment increments: numpy's `cumsum` adds in order, as a loop over the
+    segments would (the same floats), in a dozen array operations whatever K.
+    """
+    h, j = durations, jerks
+    dof, k = h.shape
+    p, v, a = out = np.empty((3, dof, k + 1))
+    hj = h * j
+    a[:, 0] = a0
+    a[:, 1:] = hj
+    np.cumsum(a, axis=1, out=a)
+    a_s = a[:, :-1]
+    v[:, 0] = v0
+    v[:, 1:] = h * (a_s + hj / 2)
+    np.cumsum(v, axis=1, out=v)
+    p[:, 0] = p0
+    p[:, 1:] = h * (v[:, :-1] + h * (a_s / 2 + hj / 6))
+    np.cumsum(p, axis=1, out=p)
     return p, v, a
 
 
@@ -40,8 +50,13 @@ def union_pieces(p0, v0, a0, durations, jerks, total_s: float):
     """
     durations = np.maximum(np.asarray(durations, float), 0.0)
     jerks = np.asarray(jerks, float)
-    p, v, a = integrate(np.asarray(p0, float), np.asarray(v0, float), np.asarray(a0, float), durations, jerks)
-    bounds = np.concatenate([np.zeros((durations.shape[0], 1)), np.cumsum(durations, axis=1)], axis=1)
+    dof, k = durations.shape
+    # p, v, a at every segment start, and the segment bounds: one array, gathered in one step below
+    state = np.empty((4, dof, k + 1))
+    state[:3] = integrate(np.asarray(p0, float), np.asarray(v0, float), np.asarray(a0, float), durations, jerks)
+    bounds = state[3]
+    bounds[:, 0] = 0.0
+    np.cumsum(durations, axis=1, out=bounds[:, 1:])
     tol = 1e-12 * max(total_s, 1.0)
     inner = np.sort(bounds[:, 1:-1].ravel())
     inner = inner[(inner > tol) & (inner < total_s - tol)]
@@ -50,19 +65,27 @@ def union_pieces(p0, v0, a0, durations, jerks, total_s: float):
     for t in inner.tolist():
         if t - keep[-1] > tol:
             keep.append(t)
-    x = np.array([*keep, total_s])
-    mid = 0.5 * (x[:-1] + x[1:])
+    keep.append(total_s)
+    x = np.array(keep)
     start = x[:-1]
-    k = durations.shape[1]
-    # Every joint's segment under each piece at once (searchsorted side="right", per row).
-    s = np.clip(np.sum(bounds[:, None, :] <= mid[None, :, None], axis=2) - 1, 0, k - 1)
-    h = start[None, :] - np.take_along_axis(bounds, s, axis=1)
-    j = np.take_along_axis(jerks, s, axis=1)
-    a_s, v_s, p_s = (np.take_along_axis(arr, s, axis=1) for arr in (a, v, p))
-    aa = a_s + j * h
-    vv = v_s + h * (a_s + h * j / 2)
-    pp = p_s + h * (v_s + h * (a_s / 2 + h * j / 6))
-    return x, np.stack([j / 6, aa / 2, vv, pp]).transpose(0, 2, 1).copy()
+    mid = 0.5 * (start + x[1:])
+    # Every joint's segment under each piece: the count of its bounds <= the piece's middle, less one.
+    # A bound b is <= mid[i] from i = searchsorted(mid, b) on, so the counts are a running sum.
+    m = mid.size
+    first = np.searchsorted(mid, bounds.ravel()) + np.repeat(np.arange(0, dof * (m + 1), m + 1), k + 1)
+    s = np.cumsum(np.bincount(first, minlength=dof * (m + 1)).reshape(dof, m + 1)[:, :m], axis=1)
+    s = np.minimum(s - 1, k - 1)
+    flat = s + np.arange(0, dof * (k + 1), k + 1)[:, None]
+    p_s, v_s, a_s, b_s = state.reshape(4, -1)[:, flat]
+    j = jerks.ravel()[flat - np.arange(dof)[:, None]]
+    h = start - b_s
+    hj = h * j
+    out = np.empty((4, dof, x.size - 1))
+    np.divide(j, 6, out=out[0])
+    out[1] = (a_s + hj) / 2
+    out[2] = v_s + h * (a_s + hj / 2)
+    out[3] = p_s + h * (v_s + h * (a_s / 2 + hj / 6))
+    return x, out.transpose(0, 2, 1).copy()
 
 
 def position_range(x: np.ndarray, coeffs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -107,3 +107,22 @@ def segments(x: float, tc: float, vu: float, tu: float, amax: float, jmax: float
         t1, t2 = math.sqrt(d / jmax), 0.0
     j = sgn * jmax
     return (t1, t2, t1, tc * tu, t1, t2, t1), (j, 0.0, -j, 0.0, -j, 0.0, j)
+
+
+def _change(vs: float, ve: float, amax: float, jmax: float) -> tuple[float, float, float]:
+    """t1, t2 and jerk of a time-optimal velocity change vs -> ve (physical), as `_profiles.segments`."""
+    d = abs(ve - vs)
+    sgn = (ve > vs) - (ve < vs)
+    if d >= amax * amax / jmax:
+        return amax / jmax, d / amax - amax / jmax, sgn * jmax
+    return math.sqrt(d / jmax), 0.0, sgn * jmax
+
+
+def segments_between(x: float, tc: float, v0: float, vf: float, amax: float, jmax: float):
+    """Seven segment durations and jerks of the profile v0 -> x, cruise tc, x -> vf (all physical).
+
+    The same arithmetic as `_profiles.segments`, on floats.
+    """
+    t1a, t2a, ja = _change(v0, x, amax, jmax)
+    t1b, t2b, jb = _change(x, vf, amax, jmax)
+    return (t1a, t2a, t1a, tc, t1b, t2b, t1b), (ja, 0.0, -ja, 0.0, jb, 0.0, -jb)

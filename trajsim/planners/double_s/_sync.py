@@ -14,11 +14,13 @@ from trajsim.errors import PlannerError
 from trajsim.planners.double_s import _profiles as prof
 from trajsim.planners.double_s import _reach as reach
 from trajsim.planners.double_s import _scalar as scalar
+from trajsim.planners.double_s import _scalar_moving as moving
 from trajsim.planners.double_s._poly import middle_bound
 
 SCALAR_MAX_ROWS = 64
-"""Batches of at most this many rows, all at rest at both ends, take the closed forms of `_scalar`:
-below it the batch solver's fixed cost of numpy calls outweighs a loop over floats."""
+"""Batches of at most this many rows, each at rest at both ends (`_scalar`) or moving with a far
+displacement (`_scalar_moving`), take the scalar path: below it the batch solver's fixed cost of numpy
+calls outweighs a loop over floats."""
 
 
 class _Rows:
@@ -31,10 +33,20 @@ class _Rows:
         self.D, self.v0, self.vf, self.vmax = D / self.pu, v0 / self.vu, vf / self.vu, vmax / self.vu
         self.amax, self.jmax = amax, jmax
         self.v0_phys, self.vf_phys = v0, vf
+        self._scalar_ok: bool | None = None  # every moving row far (`scalar`), worked out on first use
 
     def scalar(self) -> bool:
-        """Whether the closed-form path applies: few rows, all at rest at both ends."""
-        return self.D.size <= SCALAR_MAX_ROWS and not self.v0.any() and not self.vf.any()
+        """Whether the scalar path applies: few rows, each at rest at both ends or far (`_scalar_moving`)."""
+        if self.D.size > SCALAR_MAX_ROWS:
+            return False
+        if self._scalar_ok is None:
+            rest = (self.v0 == 0.0) & (self.vf == 0.0)
+            self._scalar_ok = bool(rest.all()) or all(
+                moving.is_far(d, a, b, vm)
+                for d, a, b, vm in zip(*(x[~rest].tolist() for x in (self.D, self.v0, self.vf, self.vmax)),
+                                       strict=True)
+            )
+        return self._scalar_ok
 
 
 def min_durations(D, v0, vf, vmax, amax, jmax) -> np.ndarray:
@@ -73,12 +85,13 @@ def sync_durations(r: _Rows, groups: int, t_min=None, max_rounds: int = 20):
     `middle_bound`: their one root :math:`x^*` has f < D on :math:`(0, x^*)`
     and f > D beyond, so :math:`[g(x^*), \infty)` is all they reach.
     """
-    if r.scalar():  # rest rows reach every duration from their optimum on: no intervals
-        opt = [scalar.rest_min_time(d, vm) for d, vm in zip(r.D.tolist(), r.vmax.tolist(), strict=True)]
-        x, tc, t_opt = (np.array(a) for a in zip(*opt, strict=True))
-        t_opt = t_opt * r.tu
-        t = t_opt.reshape(groups, -1).max(axis=1)
-        return (t if t_min is None else np.maximum(t, t_min)), (x, tc, t_opt)
+    if r.scalar():  # rest rows and far moving rows reach every duration from their optimum on
+        opt = _scalar_optimum(r)
+        if opt is not None:
+            x, tc, t_opt = opt
+            t_opt = t_opt * r.tu
+            t = t_opt.reshape(groups, -1).max(axis=1)
+            return (t if t_min is None else np.maximum(t, t_min)), (x, tc, t_opt)
     # One set of values at +-vmax and one root solve serve the optimum and the intervals.
     ends = prof.cruise_ends(r.v0, r.vf, r.vmax)
     idx, roots = prof.solve_sparse(r.D, r.v0, r.vf, r.vmax, ends[1])
@@ -142,18 +155,31 @@ def profiles_for(r: _Rows, t_rows, optimum):
     return durations, jerks
 
 
+def _scalar_optimum(r: _Rows):
+    """Time optima (x, Tc, T), normalised, by `_scalar` and `_scalar_moving`; None if one gives up."""
+    out = []
+    for d, a, b, vm in zip(r.D.tolist(), r.v0.tolist(), r.vf.tolist(), r.vmax.tolist(), strict=True):
+        got = scalar.rest_min_time(d, vm) if a == 0.0 and b == 0.0 else moving.min_time(d, a, b, vm)
+        if got is None:
+            return None
+        out.append(got)
+    return tuple(np.array(a) for a in zip(*out, strict=True))
+
+
 def _scalar_profiles(r: _Rows, t_rows, optimum):
-    """`profiles_for` by the closed forms of `_scalar` (rest rows only); None if one has no profile."""
-    fixed = np.abs(t_rows - optimum[2]) > 1e-12 * np.maximum(t_rows, 1.0)
+    """`profiles_for` by `_scalar` and `_scalar_moving`; None if one row has no profile there."""
+    fixed = (np.abs(t_rows - optimum[2]) > 1e-12 * np.maximum(t_rows, 1.0)).tolist()
     durations, jerks = [], []
-    for i, (x, tc) in enumerate(zip(optimum[0].tolist(), optimum[1].tolist(), strict=True)):
-        tu = float(r.tu[i])
+    cols = (r.D, r.v0, r.vf, r.vmax, r.tu, r.vu, r.amax, r.jmax, r.v0_phys, r.vf_phys, t_rows)
+    for i, (x, tc, d, a, b, vm, tu, vu, am, jm, a_p, b_p, t) in enumerate(
+            zip(optimum[0].tolist(), optimum[1].tolist(), *(c.tolist() for c in cols), strict=True)):
         if fixed[i]:
-            got = scalar.rest_fixed_time(float(r.D[i]), float(r.vmax[i]), float(t_rows[i]) / tu)
+            rest = a == 0.0 and b == 0.0
+            got = scalar.rest_fixed_time(d, vm, t / tu) if rest else moving.fixed_time(d, a, b, vm, t / tu)
             if got is None:
                 return None
             x, tc = got
-        dur, jerk = scalar.segments(x, tc, float(r.vu[i]), tu, float(r.amax[i]), float(r.jmax[i]))
+        dur, jerk = scalar.segments_between(x * vu, tc * tu, a_p, b_p, am, jm)
         durations.append(dur)
         jerks.append(jerk)
     return np.array(durations), np.array(jerks)

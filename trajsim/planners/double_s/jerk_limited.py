@@ -64,6 +64,10 @@ class JerkLimitedTrajectory(PiecewisePolynomial):
         super().__init__(breakpoints, coefficients)
         self._sync_mode = sync_mode
 
+    def _with_sync(self, sync_mode: str) -> JerkLimitedTrajectory:
+        self._sync_mode = sync_mode
+        return self
+
     @property
     def sync_mode(self) -> str:
         """ "time" or "phase"."""
@@ -203,21 +207,27 @@ def double_s(
 
 def _chain(task: JointTask, limits: JointLimits, vel, vmax, amax, jmax, sync, duration):
     """One segment per pair of waypoints, passing each at its row of `vel`; position limits checked."""
-    xs, cs, t0 = [], [], 0.0
     wp = task.waypoints
     if sync == "time" and duration is None:  # every segment in one batched solve
-        pieces = [(p.breakpoints, p.coefficients)
-                  for p in batch_double_s(wp[:-1], wp[1:], vel[:-1], vel[1:], vmax, amax, jmax)]
+        pieces = _batch_pieces(wp[:-1], wp[1:], vel[:-1], vel[1:], vmax, amax, jmax)
     else:
         pieces = [plan_segment(wp[k], wp[k + 1], vel[k], vel[k + 1], vmax, amax, jmax,
                                sync=sync, duration=duration) for k in range(wp.shape[0] - 1)]
-    for k, (x, c) in enumerate(pieces):
-        xs.append(x[:-1] + t0 if k < wp.shape[0] - 2 else x + t0)
-        cs.append(c)
-        t0 += float(x[-1])
-    x, c = np.concatenate(xs), np.concatenate(cs, axis=1)
-    traj = JerkLimitedTrajectory(x, c, sync)
-    lo, hi = position_range(x, c)
+    if len(pieces) == 1:
+        x, c = pieces[0]
+    else:
+        xs, cs, t0 = [], [], 0.0
+        for k, (x, c) in enumerate(pieces):
+            xs.append(x[:-1] + t0 if k < wp.shape[0] - 2 else x + t0)
+            cs.append(c)
+            t0 += float(x[-1])
+        x, c = np.concatenate(xs), np.concatenate(cs, axis=1)
+    if not vel.any():
+        # At rest at every waypoint each segment's velocity keeps one sign (0 -> x -> 0, x of the
+        # displacement's sign), so the positions stay between the waypoints: the range is exact.
+        lo, hi = wp.min(axis=0), wp.max(axis=0)
+    else:
+        lo, hi = position_range(x, c)
     tol = 1e-9 * (1.0 + np.abs(wp).max())
     out = (lo < limits.position_lower - tol) | (hi > limits.position_upper + tol)
     if np.any(out):
@@ -226,7 +236,11 @@ def _chain(task: JointTask, limits: JointLimits, vel, vmax, amax, jmax, sync, du
             f"double_s leaves the joint range of joint {j}: reaches [{lo[j]:.6g}, {hi[j]:.6g}] rad, "
             f"limits [{limits.position_lower[j]:.6g}, {limits.position_upper[j]:.6g}] rad"
         )
-    return traj
+    if len(pieces) > 1:  # a chain's breakpoints are offset by sums: checked as any others
+        return JerkLimitedTrajectory(x, c, sync)
+    if not np.isfinite(c).all():  # finite by construction: this guards that promise
+        raise PlannerError("double_s built non-finite cubic pieces (a bug: please report the task)")
+    return JerkLimitedTrajectory._unchecked(x, c)._with_sync(sync)
 
 
 def batch_min_durations(q0, q1, v0, v1, vmax, amax, jmax) -> np.ndarray:
@@ -268,15 +282,19 @@ def batch_double_s(q0, q1, v0, v1, vmax, amax, jmax) -> list[JerkLimitedTrajecto
                 f"`{name}` exceeds the velocity limit: max |{name}| / vmax = "
                 f"{float(np.max(np.abs(v) / vmax))}"
             )
+    return [JerkLimitedTrajectory._unchecked(x, c)._with_sync("time")
+            for x, c in _batch_pieces(q0, q1, v0, v1, vmax, amax, jmax)]
+
+
+def _batch_pieces(q0, q1, v0, v1, vmax, amax, jmax) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Breakpoints and cubic coefficients of `batch_double_s`'s problems, (N, dof) arrays checked."""
+    q0, q1, v0, v1, vmax, amax, jmax = np.broadcast_arrays(q0, q1, v0, v1, vmax, amax, jmax)
     vm, am, jm = (x * (1.0 - _MARGIN) for x in (vmax, amax, jmax))
     v0c, v1c = np.clip(v0, -vm, vm), np.clip(v1, -vm, vm)
     rows = sync_._Rows(*((q1 - q0).ravel(), v0c.ravel(), v1c.ravel(), vm.ravel(), am.ravel(), jm.ravel()))
-    n, dof = shape
+    n, dof = q0.shape
     t, optimum = sync_.sync_durations(rows, n, t_min=np.full(n, _MIN_DURATION_S))
     durations, jerks = sync_.profiles_for(rows, np.repeat(t, dof), optimum)
-    out = []
-    for g in range(n):
-        s = slice(g * dof, (g + 1) * dof)
-        x, c = union_pieces(q0[g], v0c[g], np.zeros(dof), durations[s], jerks[s], float(t[g]))
-        out.append(JerkLimitedTrajectory(x, c, "time"))
-    return out
+    a0 = np.zeros(dof)
+    return [union_pieces(q0[g], v0c[g], a0, durations[g * dof:(g + 1) * dof], jerks[g * dof:(g + 1) * dof],
+                         float(t[g])) for g in range(n)]

@@ -1,0 +1,246 @@
+r"""1-DOF double-S between moving boundary states, in plain floats (normalised units), where it is simple.
+
+The companion of `_scalar` (rest to rest) for rows with :math:`v_0, v_f \ne 0`: the
+batched solver's fixed cost of numpy calls dominates a 7-DOF motion, so rows whose
+displacement is *far*, :math:`|D| > w^2 + 2w` with :math:`w = \max(|v_0|, |v_f|)`
+(`_poly.middle_bound`), are solved here with `math`. Those rows have no blocked
+durations (every T from the optimum on is reachable, `_sync.sync_durations`) and, as
+shown below, exactly one cruise-family profile for each such T, so no blend is needed.
+Rows nearer (short moves between fast states: overshoot-and-return, blocked intervals,
+sub-limit plateaus) stay with the batch path; `_sync` sends the whole group there.
+
+Mirrored so that D > 0 (:math:`D, v_0, v_f \to -D, -v_0, -v_f`, then :math:`x \to -x`);
+:math:`a = \min(v_0, v_f)`, :math:`b = \max(v_0, v_f)`; f and g are
+`_profiles.change_distance` and `change_time`. With :math:`|f| \le w^2 + 2w` for
+:math:`x \le \max(b, 0)` and f increasing beyond (`_poly.middle_bound`):
+
+- Time optimum: the cruise at :math:`v_{max}` if :math:`f(v_{max}) \le D`, else the one
+  root of :math:`f(x) = D` on :math:`[\max(b, 0), v_{max}]`, where f increases.
+- Fixed duration T: a cruise profile at x covers :math:`H(x) = f(x) + x\,(T - g(x))`
+  with :math:`g(x) \le T`. On :math:`\{g \le T\}`, :math:`H' \ge T - g \ge 0`; g falls
+  below a, is concave on :math:`[a, b]` and rises beyond b, so :math:`\{g \le T\}` has at
+  most two intervals. At an interval's left end (g = T, or x = 0) H is f (or less, for
+  x < 0) and so below D; the interval around a ends at g = T left of b, where H = f < D
+  too, so only the upper interval (up to :math:`x_T`: :math:`g(x_T) = T`, or
+  :math:`v_{max}`, where :math:`H = D_{max}(T) \ge D`) holds a root, and one. It is
+  bracketed by walking the breakpoints :math:`v_s, v_s \pm 1` down from :math:`x_T`.
+
+Roots are found by Newton safeguarded by bisection; next to a breakpoint :math:`v_s`,
+where :math:`\tau` grows like :math:`2\sqrt{|x - v_s|}`, in :math:`u = \sqrt{|x - v_s|}`, in
+which the equations are smooth (x itself cannot resolve a root there, see
+`_poly.start_roots`). A step the solver cannot take returns None: the caller falls back
+to the batch path, which is exact everywhere.
+"""
+
+from __future__ import annotations
+
+import math
+
+_TOL = 1e-9
+"""Relative slack of the far test (as `_poly._TOL`, with a margin)."""
+_STEPS = 200
+
+
+def _fg(x: float, v0: float, vf: float) -> tuple[float, float]:
+    """f(x) and g(x): distance and time of both velocity changes v0 -> x -> vf (normalised)."""
+    f = g = 0.0
+    for v in (v0, vf):
+        d = abs(x - v)
+        t = d + 1.0 if d >= 1.0 else 2.0 * math.sqrt(d)
+        f += 0.5 * (v + x) * t
+        g += t
+    return f, g
+
+
+def is_far(D: float, v0: float, vf: float, vmax: float) -> bool:
+    """Whether the row is solved here: |D| beyond `_poly.middle_bound` (with its slack, and more)."""
+    w = max(abs(v0), abs(vf))
+    mid = w * w + 2.0 * w
+    slack = _TOL * (abs(_fg(vmax, v0, vf)[0]) + abs(_fg(-vmax, v0, vf)[0]) + mid)
+    return abs(D) > (mid + 2.0 * slack) * (1.0 + 1e-9) + 1e-300
+
+
+def _side(x: float, v: float, u: float | None, dxdu: float) -> tuple[float, float]:
+    """tau(|x - v|) and its derivative in the solver's variable (x = c + sigma u^2, or x itself).
+
+    `u` is given when v is the centre c of that variable: tau then comes from u, exactly.
+    """
+    if u is not None:
+        d = u * u
+        return (d + 1.0, 2.0 * u) if d >= 1.0 else (2.0 * u, 2.0)
+    e = x - v
+    d = abs(e)
+    s = dxdu if e >= 0.0 else -dxdu
+    if d >= 1.0:
+        return d + 1.0, s
+    r = math.sqrt(d)
+    return 2.0 * r, (s / r if r > 0.0 else math.inf)
+
+
+def _equation(v0: float, vf: float, T: float | None, c: float | None, sg: float):
+    """F(w) -> (value, derivative) of f(x) (T None) or H(x) = xT + (1/2) sum (v_s - x) tau_s, in w.
+
+    w is u with x = c + sg u^2 when c (one of v0, vf) is given, else x itself.
+    """
+    def fun(w: float) -> tuple[float, float, float]:
+        if c is None:
+            x, dxdu = w, 1.0
+        else:
+            x, dxdu = c + sg * w * w, 2.0 * sg * w
+        val = dval = 0.0
+        if T is not None:
+            val, dval = x * T, T * dxdu
+        for v in (v0, vf):
+            t, dt = _side(x, v, w if c is not None and v == c else None, dxdu)
+            if T is None:
+                val += 0.5 * (v + x) * t
+                dval += 0.5 * (dxdu * t + (v + x) * dt)
+            else:
+                val += 0.5 * (v - x) * t
+                dval += 0.5 * (-dxdu * t + (v - x) * dt)
+        return x, val, dval
+
+    return fun
+
+
+def _root(fun, target: float, lo: float, hi: float) -> float | None:
+    """x at the root of fun(w) = target, bracketed in w by [lo, hi] (fun - target changes sign)."""
+    _, f_lo, _ = fun(lo)
+    _, f_hi, _ = fun(hi)
+    f_lo -= target
+    f_hi -= target
+    if f_lo == 0.0:
+        return fun(lo)[0]
+    if f_hi == 0.0:
+        return fun(hi)[0]
+    if (f_lo < 0.0) == (f_hi < 0.0) or not (math.isfinite(f_lo) and math.isfinite(f_hi)):
+        return None
+    neg_lo = f_lo < 0.0
+    w = lo - f_lo * (hi - lo) / (f_hi - f_lo)  # regula falsi start
+    if not lo < w < hi:
+        w = 0.5 * (lo + hi)
+    for _ in range(_STEPS):
+        x, val, dval = fun(w)
+        val -= target
+        if val == 0.0:
+            return x
+        if (val < 0.0) == neg_lo:
+            lo = w
+        else:
+            hi = w
+        nxt = w - val / dval if dval != 0.0 and math.isfinite(dval) else 0.5 * (lo + hi)
+        if not lo < nxt < hi:
+            nxt = 0.5 * (lo + hi)
+        if abs(nxt - w) <= 1e-16 * (1.0 + abs(w)):
+            return fun(nxt)[0]
+        w = nxt
+    return None
+
+
+def _solve_on(fun_of, target: float, x_lo: float, x_hi: float, v0: float, vf: float) -> float | None:
+    """x in [x_lo, x_hi] solving fun = target, in u about a bracket end that is a v_s, else in x."""
+    for c, sg, span in ((x_lo, 1.0, x_hi - x_lo), (x_hi, -1.0, x_hi - x_lo)):
+        if c == v0 or c == vf:
+            return _root(fun_of(c, sg), target, 0.0, math.sqrt(span))
+    return _root(fun_of(None, 1.0), target, x_lo, x_hi)
+
+
+def min_time(D: float, v0: float, vf: float, vmax: float) -> tuple[float, float, float] | None:
+    """Time-optimal (x, Tc, T) of a far row (`is_far`), normalised; None if the solver gives up."""
+    s = 1.0 if D > 0.0 else -1.0
+    D, v0, vf = s * D, s * v0, s * vf
+    f_top, g_top = _fg(vmax, v0, vf)
+    if f_top <= D:  # a cruise at vmax (a root there ties with it and wins: the same profile)
+        tc = (D - f_top) / vmax
+        return s * vmax, tc, g_top + tc
+    b = max(v0, vf)
+    lo = max(b, 0.0)
+    x = _solve_on(lambda c, sg: _equation(v0, vf, None, c, sg), D, lo, vmax, v0, vf)
+    if x is None:
+        return None
+    x = min(max(x, lo), vmax)
+    return s * x, 0.0, _fg(x, v0, vf)[1]
+
+
+def _g_equals(T: float, lo: float, hi: float, v0: float, vf: float) -> float:
+    """A point of [lo, hi] where g crosses T (g(lo) > T >= g(hi)), by bisection: rare, cheap enough."""
+    for _ in range(_STEPS):
+        mid = 0.5 * (lo + hi)
+        if not lo < mid < hi:
+            break
+        if _fg(mid, v0, vf)[1] > T:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+def fixed_time(D: float, v0: float, vf: float, vmax: float, T: float) -> tuple[float, float] | None:
+    """(x, Tc) of the cruise profile of a far row covering D in exactly T (normalised), None if none found.
+
+    T must not be shorter than the row's optimum (`min_time`).
+    """
+    s = 1.0 if D > 0.0 else -1.0
+    D, v0, vf = s * D, s * v0, s * vf
+    a, b = min(v0, vf), max(v0, vf)
+
+    def g(x):
+        return _fg(x, v0, vf)[1]
+
+    def h(x):
+        f, gx = _fg(x, v0, vf)
+        return f + x * (T - gx), gx
+
+    # x_T: the upper end of the upper interval of {g <= T}
+    if g(vmax) <= T:
+        top = vmax
+    elif g(b) > T * (1.0 + 1e-12):
+        return None
+    else:
+        top = _g_equals_up(T, b, vmax, v0, vf)
+    if top is None:
+        return None
+
+    def fun_of(c, sg):
+        return _equation(v0, vf, T, c, sg)
+
+    prev = top
+    for p in sorted({p for p in (a - 1.0, a, a + 1.0, b - 1.0, b, b + 1.0) if 0.0 < p < top} | {0.0},
+                    reverse=True):
+        hp, gp = h(p)
+        if gp <= T and hp >= D:
+            prev = p
+            continue
+        if gp <= T:
+            x = _solve_on(fun_of, D, p, prev, v0, vf)
+            if x is None:
+                return None
+            if g(x) <= T * (1.0 + 1e-12):
+                return _cruise(s, x, T, v0, vf)
+            lo = x  # the hump of g between p and prev: the upper interval starts after x
+        else:
+            lo = p
+        left = _g_equals(T, lo, prev, v0, vf)
+        x = _solve_on(fun_of, D, left, prev, v0, vf)
+        return None if x is None else _cruise(s, x, T, v0, vf)
+    return None
+
+
+def _g_equals_up(T: float, lo: float, hi: float, v0: float, vf: float) -> float | None:
+    """x in [lo, hi] with g(x) = T where g increases (beyond max(v0, vf)), in u about max(v0, vf)."""
+    c = max(v0, vf)
+
+    def fun(w):
+        x, dxdu = c + w * w, 2.0 * w
+        val = dval = 0.0
+        for v in (v0, vf):
+            t, dt = _side(x, v, w if v == c else None, dxdu)
+            val += t
+            dval += dt
+        return x, val, dval
+
+    return _root(fun, T, math.sqrt(max(lo - c, 0.0)), math.sqrt(hi - c))
+
+
+def _cruise(s: float, x: float, T: float, v0: float, vf: float) -> tuple[float, float]:
+    return s * x, max(T - _fg(x, v0, vf)[1], 0.0)
