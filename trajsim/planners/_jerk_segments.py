@@ -17,15 +17,15 @@ from __future__ import annotations
 import numpy as np
 
 
-def integrate(p0, v0, a0, durations, jerks):
-    """Start states (p, v, a), each (dof, K + 1), of every segment and the end.
+def integrate(p0, v0, a0, durations, jerks, out: np.ndarray | None = None):
+    """Start states (p, v, a), each (dof, K + 1), of every segment and the end (into `out` (3, dof, K + 1)).
 
     Running sums of per-segment increments: numpy's `cumsum` adds in order, as a loop over the
     segments would (the same floats), in a dozen array operations whatever K.
     """
     h, j = durations, jerks
     dof, k = h.shape
-    p, v, a = out = np.empty((3, dof, k + 1))
+    p, v, a = np.empty((3, dof, k + 1)) if out is None else out
     hj = h * j
     a[:, 0] = a0
     a[:, 1:] = hj
@@ -53,7 +53,7 @@ def union_pieces(p0, v0, a0, durations, jerks, total_s: float):
     dof, k = durations.shape
     # p, v, a at every segment start, and the segment bounds: one array, gathered in one step below
     state = np.empty((4, dof, k + 1))
-    state[:3] = integrate(np.asarray(p0, float), np.asarray(v0, float), np.asarray(a0, float), durations, jerks)
+    integrate(p0, v0, a0, durations, jerks, out=state[:3])
     bounds = state[3]
     bounds[:, 0] = 0.0
     np.cumsum(durations, axis=1, out=bounds[:, 1:])

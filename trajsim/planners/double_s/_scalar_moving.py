@@ -56,8 +56,9 @@ def is_far(D: float, v0: float, vf: float, vmax: float) -> bool:
     """Whether the row is solved here: |D| beyond `_poly.middle_bound` (with its slack, and more)."""
     w = max(abs(v0), abs(vf))
     mid = w * w + 2.0 * w
-    slack = _TOL * (abs(_fg(vmax, v0, vf)[0]) + abs(_fg(-vmax, v0, vf)[0]) + mid)
-    return abs(D) > (mid + 2.0 * slack) * (1.0 + 1e-9) + 1e-300
+    # |f(+-vmax)| <= (vmax + w) (vmax + w + 1) (tau(d) <= d + 1): a slack at least `middle_bound`'s
+    slack = _TOL * (2.0 * (vmax + w) * (vmax + w + 1.0) + mid)
+    return abs(D) > (mid + slack) * (1.0 + 1e-9) + 1e-300
 
 
 def _side(x: float, v: float, u: float | None, dxdu: float) -> tuple[float, float]:
@@ -104,15 +105,13 @@ def _equation(v0: float, vf: float, T: float | None, c: float | None, sg: float)
 
 
 def _root(fun, target: float, lo: float, hi: float) -> float | None:
-    """x at the root of fun(w) = target, bracketed in w by [lo, hi] (fun - target changes sign)."""
-    _, f_lo, _ = fun(lo)
-    _, f_hi, _ = fun(hi)
-    f_lo -= target
-    f_hi -= target
+    """The root w of fun(w) = target bracketed by [lo, hi] (fun - target changes sign), None if none."""
+    f_lo = fun(lo)[1] - target
+    f_hi = fun(hi)[1] - target
     if f_lo == 0.0:
-        return fun(lo)[0]
+        return lo
     if f_hi == 0.0:
-        return fun(hi)[0]
+        return hi
     if (f_lo < 0.0) == (f_hi < 0.0) or not (math.isfinite(f_lo) and math.isfinite(f_hi)):
         return None
     neg_lo = f_lo < 0.0
@@ -120,28 +119,35 @@ def _root(fun, target: float, lo: float, hi: float) -> float | None:
     if not lo < w < hi:
         w = 0.5 * (lo + hi)
     for _ in range(_STEPS):
-        x, val, dval = fun(w)
+        _, val, dval = fun(w)
         val -= target
         if val == 0.0:
-            return x
+            return w
         if (val < 0.0) == neg_lo:
             lo = w
         else:
             hi = w
-        nxt = w - val / dval if dval != 0.0 and math.isfinite(dval) else 0.5 * (lo + hi)
-        if not lo < nxt < hi:
+        tol = 1e-15 * (1.0 + abs(w))
+        if dval != 0.0 and math.isfinite(dval):
+            nxt = w - val / dval
+            if abs(nxt - w) <= tol:  # converged (tested before the bracket: it may round onto an end)
+                return nxt
+        else:
             nxt = 0.5 * (lo + hi)
-        if abs(nxt - w) <= 1e-16 * (1.0 + abs(w)):
-            return fun(nxt)[0]
+        if not lo < nxt < hi:
+            if hi - lo <= tol:  # the bracket is at rounding level
+                return 0.5 * (lo + hi)
+            nxt = 0.5 * (lo + hi)
         w = nxt
     return None
 
 
 def _solve_on(fun_of, target: float, x_lo: float, x_hi: float, v0: float, vf: float) -> float | None:
     """x in [x_lo, x_hi] solving fun = target, in u about a bracket end that is a v_s, else in x."""
-    for c, sg, span in ((x_lo, 1.0, x_hi - x_lo), (x_hi, -1.0, x_hi - x_lo)):
-        if c == v0 or c == vf:
-            return _root(fun_of(c, sg), target, 0.0, math.sqrt(span))
+    for c, sg in ((x_lo, 1.0), (x_hi, -1.0)):
+        if c in (v0, vf):
+            w = _root(fun_of(c, sg), target, 0.0, math.sqrt(x_hi - x_lo))
+            return None if w is None else c + sg * w * w
     return _root(fun_of(None, 1.0), target, x_lo, x_hi)
 
 
@@ -198,12 +204,18 @@ def fixed_time(D: float, v0: float, vf: float, vmax: float, T: float) -> tuple[f
         return None
     else:
         top = _g_equals_up(T, b, vmax, v0, vf)
-    if top is None:
+    if top is None or top <= 0.0:
         return None
 
     def fun_of(c, sg):
         return _equation(v0, vf, T, c, sg)
 
+    low = max(b, 0.0)
+    if low < top:  # the common case: the cruise is faster than both ends, where g increases
+        hp, gp = h(low)
+        if hp < D:
+            x = _solve_on(fun_of, D, low, top, v0, vf)
+            return None if x is None else _cruise(s, x, T, v0, vf)
     prev = top
     for p in sorted({p for p in (a - 1.0, a, a + 1.0, b - 1.0, b, b + 1.0) if 0.0 < p < top} | {0.0},
                     reverse=True):
@@ -239,7 +251,8 @@ def _g_equals_up(T: float, lo: float, hi: float, v0: float, vf: float) -> float 
             dval += dt
         return x, val, dval
 
-    return _root(fun, T, math.sqrt(max(lo - c, 0.0)), math.sqrt(hi - c))
+    w = _root(fun, T, math.sqrt(max(lo - c, 0.0)), math.sqrt(hi - c))
+    return None if w is None else c + w * w
 
 
 def _cruise(s: float, x: float, T: float, v0: float, vf: float) -> tuple[float, float]:

@@ -227,10 +227,13 @@ def _chain(task: JointTask, limits: JointLimits, vel, vmax, amax, jmax, sync, du
         # displacement's sign), so the positions stay between the waypoints: the range is exact.
         lo, hi = wp.min(axis=0), wp.max(axis=0)
     else:
-        lo, hi = position_range(x, c)
+        lo, hi = _outer_range(x, c)
     tol = 1e-9 * (1.0 + np.abs(wp).max())
     out = (lo < limits.position_lower - tol) | (hi > limits.position_upper + tol)
-    if np.any(out):
+    if vel.any() and out.any():  # the outer bound touches a limit: the exact range decides
+        lo, hi = position_range(x, c)
+        out = (lo < limits.position_lower - tol) | (hi > limits.position_upper + tol)
+    if out.any():
         j = int(np.argmax(out))
         raise PlannerError(
             f"double_s leaves the joint range of joint {j}: reaches [{lo[j]:.6g}, {hi[j]:.6g}] rad, "
@@ -241,6 +244,20 @@ def _chain(task: JointTask, limits: JointLimits, vel, vmax, amax, jmax, sync, du
     if not np.isfinite(c).all():  # finite by construction: this guards that promise
         raise PlannerError("double_s built non-finite cubic pieces (a bug: please report the task)")
     return JerkLimitedTrajectory._unchecked(x, c)._with_sync(sync)
+
+
+def _outer_range(x: np.ndarray, coeffs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r"""Bounds (dof,) containing the range of cubic pieces, in half the array operations of `position_range`.
+
+    On a piece of width h, :math:`q(t)` is the chord between its end values plus
+    :math:`t (t - h) (c_2 + c_3 (t + h))`, at most :math:`h^2 (|c_2| + 2 h |c_3|) / 4` in size:
+    when these bounds are inside the limits, the motion is too.
+    """
+    c3, c2, c1, c0 = coeffs
+    h = np.diff(x)[:, None]
+    end = c0 + h * (c1 + h * (c2 + h * c3))
+    bow = 0.25 * h * h * (np.abs(c2) + 2.0 * h * np.abs(c3))
+    return (np.minimum(c0, end) - bow).min(axis=0), (np.maximum(c0, end) + bow).max(axis=0)
 
 
 def batch_min_durations(q0, q1, v0, v1, vmax, amax, jmax) -> np.ndarray:
@@ -287,14 +304,24 @@ def batch_double_s(q0, q1, v0, v1, vmax, amax, jmax) -> list[JerkLimitedTrajecto
 
 
 def _batch_pieces(q0, q1, v0, v1, vmax, amax, jmax) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Breakpoints and cubic coefficients of `batch_double_s`'s problems, (N, dof) arrays checked."""
-    q0, q1, v0, v1, vmax, amax, jmax = np.broadcast_arrays(q0, q1, v0, v1, vmax, amax, jmax)
-    vm, am, jm = (x * (1.0 - _MARGIN) for x in (vmax, amax, jmax))
-    v0c, v1c = np.clip(v0, -vm, vm), np.clip(v1, -vm, vm)
-    rows = sync_._Rows(*((q1 - q0).ravel(), v0c.ravel(), v1c.ravel(), vm.ravel(), am.ravel(), jm.ravel()))
+    """Breakpoints and cubic coefficients of `batch_double_s`'s problems, checked float arrays.
+
+    q0, q1, v0, v1 are (N, dof); the limits (N, dof) or (dof,) (repeated per problem). Plain array
+    arithmetic rather than `np.broadcast_arrays` and `np.clip`: for one small motion their Python
+    overhead is a sizeable part of the plan.
+    """
     n, dof = q0.shape
+
+    def rows_of(x):
+        x = x * (1.0 - _MARGIN)
+        return x.ravel() if x.size == n * dof else np.tile(x, n)
+
+    vm, am, jm = rows_of(vmax), rows_of(amax), rows_of(jmax)
+    v0c = np.minimum(np.maximum(v0.ravel(), -vm), vm)
+    v1c = np.minimum(np.maximum(v1.ravel(), -vm), vm)
+    rows = sync_._Rows((q1 - q0).ravel(), v0c, v1c, vm, am, jm)
     t, optimum = sync_.sync_durations(rows, n, t_min=np.full(n, _MIN_DURATION_S))
     durations, jerks = sync_.profiles_for(rows, np.repeat(t, dof), optimum)
     a0 = np.zeros(dof)
-    return [union_pieces(q0[g], v0c[g], a0, durations[g * dof:(g + 1) * dof], jerks[g * dof:(g + 1) * dof],
-                         float(t[g])) for g in range(n)]
+    return [union_pieces(q0[g], v0c[g * dof:(g + 1) * dof], a0, durations[g * dof:(g + 1) * dof],
+                         jerks[g * dof:(g + 1) * dof], float(t[g])) for g in range(n)]
