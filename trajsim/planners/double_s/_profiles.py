@@ -258,6 +258,29 @@ def fixed_time(D, v0, vf, vmax, T):
     return np.where(found, x[rows, i], np.nan), np.where(found, np.maximum(tc[rows, i], 0.0), np.nan)
 
 
+def segments_normalised(x, tc, v0, vf, tu, jmax):
+    """Seven segment durations (N, 7), in s, and jerks (N, 7) of normalised profiles (x, Tc, v0, vf).
+
+    The change sizes come from the normalised velocities the durations were solved with, so the
+    segments add up to that duration: from physical ones, a cruise at a boundary velocity on the
+    limit (x = v exactly, normalised) can differ by an ulp and open two slivers of ~1e-8 s.
+    """
+
+    def change(vs, ve):
+        d = np.abs(ve - vs)
+        sat = d >= 1.0
+        t1 = np.where(sat, 1.0, np.sqrt(d)) * tu
+        t2 = np.where(sat, d - 1.0, 0.0) * tu
+        return t1, t2, np.sign(ve - vs) * jmax
+
+    t1a, t2a, ja = change(v0, x)
+    t1b, t2b, jb = change(x, vf)
+    z = np.zeros_like(x)
+    durations = np.stack([t1a, t2a, t1a, tc * tu, t1b, t2b, t1b], axis=1)
+    jerks = np.stack([ja, z, -ja, z, jb, z, -jb], axis=1)
+    return durations, jerks
+
+
 def segments(x, tc, v0, vf, amax, jmax):
     """Seven segment durations (N, 7) and jerks (N, 7) in physical units.
 

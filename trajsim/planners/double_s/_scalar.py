@@ -93,36 +93,20 @@ def rest_fixed_time(D: float, vmax: float, T: float) -> tuple[float, float] | No
     return s * x, max(T - 2.0 * tau(x), 0.0)
 
 
-def segments(x: float, tc: float, vu: float, tu: float, amax: float, jmax: float):
-    """Seven segment durations and jerks (physical) of a rest-to-rest profile at peak x (normalised).
-
-    The same arithmetic as `_profiles.segments` with v0 = vf = 0, on floats.
-    """
-    xp = x * vu
-    d = abs(xp)
-    sgn = (xp > 0.0) - (xp < 0.0)
-    if d >= amax * amax / jmax:
-        t1, t2 = amax / jmax, d / amax - amax / jmax
-    else:
-        t1, t2 = math.sqrt(d / jmax), 0.0
-    j = sgn * jmax
-    return (t1, t2, t1, tc * tu, t1, t2, t1), (j, 0.0, -j, 0.0, -j, 0.0, j)
-
-
-def _change(vs: float, ve: float, amax: float, jmax: float) -> tuple[float, float, float]:
-    """t1, t2 and jerk of a time-optimal velocity change vs -> ve (physical), as `_profiles.segments`."""
+def _change(vs: float, ve: float, tu: float, jmax: float) -> tuple[float, float, float]:
+    """t1, t2 (s) and jerk of a time-optimal velocity change vs -> ve (normalised velocities)."""
     d = abs(ve - vs)
     sgn = (ve > vs) - (ve < vs)
-    if d >= amax * amax / jmax:
-        return amax / jmax, d / amax - amax / jmax, sgn * jmax
-    return math.sqrt(d / jmax), 0.0, sgn * jmax
+    if d >= 1.0:
+        return tu, (d - 1.0) * tu, sgn * jmax
+    return math.sqrt(d) * tu, 0.0, sgn * jmax
 
 
-def segments_between(x: float, tc: float, v0: float, vf: float, amax: float, jmax: float):
-    """Seven segment durations and jerks of the profile v0 -> x, cruise tc, x -> vf (all physical).
+def segments_between(x: float, tc: float, v0: float, vf: float, tu: float, jmax: float):
+    """Seven segment durations (s) and jerks of the profile v0 -> x, cruise tc, x -> vf (normalised).
 
-    The same arithmetic as `_profiles.segments`, on floats.
+    The same arithmetic as `_profiles.segments_normalised`, on floats.
     """
-    t1a, t2a, ja = _change(v0, x, amax, jmax)
-    t1b, t2b, jb = _change(x, vf, amax, jmax)
-    return (t1a, t2a, t1a, tc, t1b, t2b, t1b), (ja, 0.0, -ja, 0.0, jb, 0.0, -jb)
+    t1a, t2a, ja = _change(v0, x, tu, jmax)
+    t1b, t2b, jb = _change(x, vf, tu, jmax)
+    return (t1a, t2a, t1a, tc * tu, t1b, t2b, t1b), (ja, 0.0, -ja, 0.0, jb, 0.0, -jb)

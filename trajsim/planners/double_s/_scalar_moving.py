@@ -96,9 +96,9 @@ def _equation(v0: float, vf: float, T: float | None, c: float | None, sg: float)
             if T is None:
                 val += 0.5 * (v + x) * t
                 dval += 0.5 * (dxdu * t + (v + x) * dt)
-            else:
+            else:  # (v - x) tau' -> 0 as x -> v: no 0 * inf
                 val += 0.5 * (v - x) * t
-                dval += 0.5 * (-dxdu * t + (v - x) * dt)
+                dval += 0.5 * (-dxdu * t + ((v - x) * dt if v != x else 0.0))
         return x, val, dval
 
     return fun
@@ -223,18 +223,11 @@ def fixed_time(D: float, v0: float, vf: float, vmax: float, T: float) -> tuple[f
         if gp <= T and hp >= D:
             prev = p
             continue
-        if gp <= T:
-            x = _solve_on(fun_of, D, p, prev, v0, vf)
-            if x is None:
-                return None
-            if g(x) <= T * (1.0 + 1e-12):
-                return _cruise(s, x, T, v0, vf)
-            lo = x  # the hump of g between p and prev: the upper interval starts after x
-        else:
-            lo = p
-        left = _g_equals(T, lo, prev, v0, vf)
+        # Where g > T (x > 0, left of b), H = f + x (T - g) < f < D: a root of H = D on [p, prev]
+        # is in {g <= T}, so in the upper interval. Past its left end (g(p) > T) bracket from there.
+        left = p if gp <= T else _g_equals(T, p, prev, v0, vf)
         x = _solve_on(fun_of, D, left, prev, v0, vf)
-        return None if x is None else _cruise(s, x, T, v0, vf)
+        return None if x is None or g(x) > T * (1.0 + 1e-12) else _cruise(s, x, T, v0, vf)
     return None
 
 

@@ -143,7 +143,7 @@ def profiles_for(r: _Rows, t_rows, optimum):
     if gaps.size:
         _check_reachable(r, gaps, t_rows[gaps])
         x[gaps], tc[gaps] = 0.0, t_rows[gaps] / r.tu[gaps]
-    durations, jerks = prof.segments(x * r.vu, tc * r.tu, r.v0_phys, r.vf_phys, r.amax, r.jmax)
+    durations, jerks = prof.segments_normalised(x, tc, r.v0, r.vf, r.tu, r.jmax)
     if gaps.size:
         g = gaps
         units = (r.tu[g], r.vu[g], r.pu[g], r.amax[g], r.jmax[g], r.v0_phys[g], r.vf_phys[g])
@@ -170,8 +170,8 @@ def _scalar_profiles(r: _Rows, t_rows, optimum):
     """`profiles_for` by `_scalar` and `_scalar_moving`; None if one row has no profile there."""
     fixed = (np.abs(t_rows - optimum[2]) > 1e-12 * np.maximum(t_rows, 1.0)).tolist()
     durations, jerks = [], []
-    cols = (r.D, r.v0, r.vf, r.vmax, r.tu, r.vu, r.amax, r.jmax, r.v0_phys, r.vf_phys, t_rows)
-    for i, (x, tc, d, a, b, vm, tu, vu, am, jm, a_p, b_p, t) in enumerate(
+    cols = (r.D, r.v0, r.vf, r.vmax, r.tu, r.jmax, t_rows)
+    for i, (x, tc, d, a, b, vm, tu, jm, t) in enumerate(
             zip(optimum[0].tolist(), optimum[1].tolist(), *(c.tolist() for c in cols), strict=True)):
         if fixed[i]:
             rest = a == 0.0 and b == 0.0
@@ -179,7 +179,7 @@ def _scalar_profiles(r: _Rows, t_rows, optimum):
             if got is None:
                 return None
             x, tc = got
-        dur, jerk = scalar.segments_between(x * vu, tc * tu, a_p, b_p, am, jm)
+        dur, jerk = scalar.segments_between(x, tc, a, b, tu, jm)
         durations.append(dur)
         jerks.append(jerk)
     return np.array(durations), np.array(jerks)
