@@ -97,7 +97,7 @@ def test_double_s_trajectories_agree_between_paths(problem, stretch):
         m.setattr(sync_, "SCALAR_MAX_ROWS", 0)
         want = double_s(task, lim, duration=duration)
     assert got.duration == pytest.approx(want.duration, rel=1e-9)
-    t = np.linspace(0.0, want.duration, 201)
+    t = np.linspace(0.0, min(got.duration, want.duration), 201)  # past its end a trajectory rests
     a, b = got.sample(t), want.sample(t)
     scale = 1.0 + np.abs(delta).max()
     for order, (x, y) in enumerate(((a.q, b.q), (a.qd, b.qd), (a.qdd, b.qdd))):

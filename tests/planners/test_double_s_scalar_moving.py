@@ -143,7 +143,7 @@ def test_double_s_trajectories_agree_between_paths(problem, stretch):
         m.setattr(sync_, "SCALAR_MAX_ROWS", 0)
         want = double_s(task, lim, duration=duration)
     assert got.duration == pytest.approx(want.duration, rel=1e-9)
-    t = np.linspace(0.0, want.duration, 201)
+    t = np.linspace(0.0, min(got.duration, want.duration), 201)  # past its end a trajectory rests
     a, b = got.sample(t), want.sample(t)
     scale = 1.0 + np.abs(delta).max()
     for order, (x, y) in enumerate(((a.q, b.q), (a.qd, b.qd), (a.qdd, b.qdd))):
@@ -151,15 +151,20 @@ def test_double_s_trajectories_agree_between_paths(problem, stretch):
         np.testing.assert_allclose(x, y, rtol=0.0, atol=1e-8 * ref)
 
 
-# Where the stretched cruise x lies, after mirroring to D > 0 (a = min, b = max of v0, vf): above
-# max(b, 0) (the common bracket), below it with the bracket found walking down the breakpoints, or
-# left of where g(x) = T first holds (the walk meets g > T and bisects g for the bracket's end).
+# Where the stretched cruise x lies, after mirroring to D > 0 (a = min, b = max of v0, vf): beyond
+# b + 1, where H is a quadratic solved in closed form; above max(b, 0) below that (Newton on the
+# common bracket); below max(b, 0), bracketed by walking down the breakpoints; or left of where
+# g(x) = T first holds (the walk meets g > T and bisects g for the bracket's end).
 # Found by a random search, in both signs of D.
 _STRETCHED = [  # (branch, (D, v0, vf, vmax, T))
-    ("above", (1131.5766776779649, -10.63357878576611, -11.728619988221899, 12.775537577696939,
-               13539.575439308019)),
-    ("above", (-1798.120193886495, 15.452650498633032, -5.06272077268652, 17.800807903545106,
-               179.29995973168494)),
+    ("quadratic", (1131.5766776779649, -10.63357878576611, -11.728619988221899, 12.775537577696939,
+                   13539.575439308019)),
+    ("quadratic", (-1798.120193886495, 15.452650498633032, -5.06272077268652, 17.800807903545106,
+                   179.29995973168494)),
+    ("above", (151.657295965507, 1.0933911799905203, 2.0406580999597077, 2.3871594022900133,
+               64.24388682244191)),
+    ("above", (-82.1210194317272, 0.8048361615888922, 1.2263276407572263, 3.124957260198487,
+               662.0892914236672)),
     ("walk", (731.3459940969058, 7.692020013466682, 7.4386989937723005, 7.73518332981148,
               472.8500717158349)),
     ("walk", (-2.150457974272854, 0.352912878843229, -0.498421920529931, 0.7683529485787406,
@@ -176,13 +181,25 @@ def test_each_fixed_duration_branch_finds_the_batch_solvers_cruise(branch, row, 
     D, v0, vf, vmax, T = row
     assert moving.is_far(D, v0, vf, vmax)
     assert moving.min_time(D, v0, vf, vmax)[2] < T
-    bisected = []
-    real = moving._g_equals
-    monkeypatch.setattr(moving, "_g_equals", lambda *a: bisected.append(a) or real(*a))
+    calls = {"_g_equals": 0, "_solve_on": 0}
+
+    def counted(name):
+        real = getattr(moving, name)
+
+        def wrapper(*args):
+            calls[name] += 1
+            return real(*args)
+
+        return wrapper
+
+    for name in calls:
+        monkeypatch.setattr(moving, name, counted(name))
     x, tc = moving.fixed_time(D, v0, vf, vmax, T)
     s = np.sign(D)
     above = s * x >= max(s * v0, s * vf, 0.0)
-    assert (branch == "above") == above and (branch == "left_end") == bool(bisected)
+    assert (branch in ("quadratic", "above")) == above
+    assert (branch == "quadratic") == (calls["_solve_on"] == 0)
+    assert (branch == "left_end") == (calls["_g_equals"] > 0)
     # the cruise profile's duration and displacement, from their definitions
     xs, a, b = np.array([x]), np.array([v0]), np.array([vf])
     f, g = prof.change_distance(xs, a, b)[0], prof.change_time(xs, a, b)[0]
@@ -190,6 +207,25 @@ def test_each_fixed_duration_branch_finds_the_batch_solvers_cruise(branch, row, 
     assert f + x * tc == pytest.approx(D, rel=1e-11)
     want = prof.fixed_time(np.array([D]), np.array([v0]), np.array([vf]), np.array([vmax]), np.array([T]))
     assert x == pytest.approx(want[0][0], rel=1e-9) and tc == pytest.approx(want[1][0], rel=1e-9)
+
+
+@pytest.mark.parametrize(("D", "v0", "vf", "vmax", "closed"), [
+    (40.0, 0.5, -0.3, 20.0, True),    # root beyond b + 1: the quadratic
+    (2.0, 0.5, 0.4, 20.0, False),     # root within 1 of max(v0, vf): Newton in sqrt(x - b)
+    (-1.5, 0.2, -0.1, 20.0, False),   # mirrored
+    (500.0, 1.0, 2.0, 5.0, True),     # cruises at vmax (no root at all)
+])
+def test_time_optimum_branches_equal_the_batch_solver(D, v0, vf, vmax, closed, monkeypatch):
+    assert moving.is_far(D, v0, vf, vmax)
+    solved = []
+    real = moving._solve_on
+    monkeypatch.setattr(moving, "_solve_on", lambda *a: solved.append(a) or real(*a))
+    x, tc, T = moving.min_time(D, v0, vf, vmax)
+    assert closed == (not solved)
+    want = prof.min_time(*(np.array([z]) for z in (D, v0, vf, vmax)))
+    assert x == pytest.approx(want[0][0], rel=1e-12)
+    assert tc == pytest.approx(want[1][0], rel=1e-12, abs=1e-12)
+    assert want[2][0] == pytest.approx(T, rel=1e-12)
 
 
 def test_near_rows_are_left_to_the_batch_path():

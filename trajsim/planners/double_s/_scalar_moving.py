@@ -161,6 +161,12 @@ def min_time(D: float, v0: float, vf: float, vmax: float) -> tuple[float, float,
         return s * vmax, tc, g_top + tc
     b = max(v0, vf)
     lo = max(b, 0.0)
+    # Beyond b + 1 both changes saturate and f(x) = x^2 + x + c: its root in closed form, when there.
+    e = D - 0.5 * (v0 - v0 * v0 + vf - vf * vf)
+    if e > 0.0:
+        x = 2.0 * e / (1.0 + math.sqrt(1.0 + 4.0 * e))
+        if max(b + 1.0, lo) <= x <= vmax:
+            return s * x, 0.0, _fg(x, v0, vf)[1]
     x = _solve_on(lambda c, sg: _equation(v0, vf, None, c, sg), D, lo, vmax, v0, vf)
     if x is None:
         return None
@@ -197,15 +203,25 @@ def fixed_time(D: float, v0: float, vf: float, vmax: float, T: float) -> tuple[f
         f, gx = _fg(x, v0, vf)
         return f + x * (T - gx), gx
 
-    # x_T: the upper end of the upper interval of {g <= T}
+    # x_T: the upper end of the upper interval of {g <= T}; beyond b + 1, g(x) = 2x - v0 - vf + 2
+    top = 0.5 * (T + v0 + vf - 2.0)
     if g(vmax) <= T:
         top = vmax
-    elif g(b) > T * (1.0 + 1e-12):
-        return None
-    else:
+    elif not b + 1.0 <= top <= vmax:
+        if g(b) > T * (1.0 + 1e-12):
+            return None
         top = _g_equals_up(T, b, vmax, v0, vf)
     if top is None or top <= 0.0:
         return None
+    # Beyond b + 1, H(x) = -x^2 + B x - C' is quadratic, increasing up to B/2 > x_T: its smaller root
+    # (without cancellation), when it lies in the upper interval, is the root.
+    B = T + v0 + vf - 1.0
+    C = D + 0.5 * (v0 * v0 + vf * vf) - 0.5 * (v0 + vf)
+    disc = B * B - 4.0 * C
+    if B > 0.0 and disc >= 0.0:
+        x = 2.0 * C / (B + math.sqrt(disc))
+        if max(b + 1.0, 0.0) <= x <= top:
+            return _cruise(s, x, T, v0, vf)
 
     def fun_of(c, sg):
         return _equation(v0, vf, T, c, sg)
