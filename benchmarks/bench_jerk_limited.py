@@ -60,7 +60,8 @@ def main() -> dict:
         t = time.perf_counter()
         mine = np.array([double_s(task, lim).duration for task in tasks])
         double_s_one_s = min(double_s_one_s, (time.perf_counter() - t) / n_one)
-    # Rest to rest (the small-problem scalar path of `double_s._scalar`), same rule for both peers.
+    # Rest to rest (the closed forms of `double_s._scalar`), same rule for both peers. The moving
+    # problems above take `double_s._scalar_moving` where every joint's move is far, else the batch.
     zero7 = np.zeros(dof)
     rest_tasks = [JointTask(np.stack([q0[i], q1[i]])) for i in range(n_one)]
     ruckig_rest_s = double_s_rest_s = np.inf

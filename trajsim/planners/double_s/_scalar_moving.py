@@ -23,11 +23,14 @@ Mirrored so that D > 0 (:math:`D, v_0, v_f \to -D, -v_0, -v_f`, then :math:`x \t
   x < 0) and so below D; the interval around a ends at g = T left of b, where H = f < D
   too, so only the upper interval (up to :math:`x_T`: :math:`g(x_T) = T`, or
   :math:`v_{max}`, where :math:`H = D_{max}(T) \ge D`) holds a root, and one. It is
-  bracketed by walking the breakpoints :math:`v_s, v_s \pm 1` down from :math:`x_T`.
+  bracketed by walking the breakpoints :math:`v_s, v_s \pm 1` down from :math:`x_T`
+  (where g > T, left of b, H < f < D: a bracket there still holds only that root).
 
-Roots are found by Newton safeguarded by bisection; next to a breakpoint :math:`v_s`,
-where :math:`\tau` grows like :math:`2\sqrt{|x - v_s|}`, in :math:`u = \sqrt{|x - v_s|}`, in
-which the equations are smooth (x itself cannot resolve a root there, see
+Beyond :math:`b + 1` both changes saturate and f, g and H are polynomials of degree 2 at
+most: roots there (most rows of an arm, whose :math:`a^2/j` is small against its speeds) are
+taken in closed form. Other roots are found by Newton safeguarded by bisection; next to a
+breakpoint :math:`v_s`, where :math:`\tau` grows like :math:`2\sqrt{|x - v_s|}`, in
+:math:`u = \sqrt{|x - v_s|}`, in which the equations are smooth (x itself cannot resolve a root there, see
 `_poly.start_roots`). A step the solver cannot take returns None: the caller falls back
 to the batch path, which is exact everywhere.
 """

@@ -8,8 +8,9 @@ change :math:`v_0 \to x`, a cruise, a change :math:`x \to v_f`, with every
 branch's polynomial roots, including the profiles that first move away from
 the goal (x of the other sign) that non-zero boundary velocities can need.
 Durations agree with ruckig's to ~1e-10 (tests/planners/test_jerk_limited.py).
-Small batches of rows at rest at both ends skip the batched root solver for the
-closed forms of `_scalar` (`_sync.SCALAR_MAX_ROWS`): same profiles, a fraction of the cost.
+Small batches (`_sync.SCALAR_MAX_ROWS`) skip the batched root solver when every row is at
+rest at both ends (closed forms of `_scalar`) or moving with a displacement far enough that
+no duration is blocked (`_scalar_moving`, plain floats): same profiles, a fraction of the cost.
 
 Synchronisation (option `sync`):
 
