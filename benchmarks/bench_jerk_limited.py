@@ -39,6 +39,25 @@ def _ruckig_call(r, inp, traj, q0, q1, v0, v1) -> float:
     return traj.duration
 
 
+def _interleaved_call_times(calls_a, calls_b, repeats: int = 5) -> tuple[float, float]:
+    """Mean over problems of each call's fastest of `repeats` runs (s), peer a and b alternating.
+
+    The machine is shared: timing each peer's calls next to the other's, and keeping each call's
+    best run, is the same rule for both and leaves the ratio far less at the mercy of other load
+    than timing whole blocks of one peer, then the other.
+    """
+    best_a, best_b = np.full(len(calls_a), np.inf), np.full(len(calls_b), np.inf)
+    for _ in range(repeats):
+        for i, (a, b) in enumerate(zip(calls_a, calls_b, strict=True)):
+            t = time.perf_counter()
+            a()
+            best_a[i] = min(best_a[i], time.perf_counter() - t)
+            t = time.perf_counter()
+            b()
+            best_b[i] = min(best_b[i], time.perf_counter() - t)
+    return float(best_a.mean()), float(best_b.mean())
+
+
 def main() -> dict:
     rng = np.random.default_rng(0)
     lim = find_robot("panda").limits
@@ -48,30 +67,23 @@ def main() -> dict:
     inp.max_velocity, inp.max_acceleration, inp.max_jerk = lim.velocity, lim.acceleration, lim.jerk
 
     n_one = 200
-    # Best of 3 for every timing: the machine is shared, and the same rule holds for both peers.
-    ruckig_one_s = np.inf
-    for _ in range(3):
-        t = time.perf_counter()
-        ref = np.array([_ruckig_call(r, inp, traj, q0[i], q1[i], v0[i], v1[i]) for i in range(n_one)])
-        ruckig_one_s = min(ruckig_one_s, (time.perf_counter() - t) / n_one)
     tasks = [JointTask(np.stack([q0[i], q1[i]]), velocities=np.stack([v0[i], v1[i]])) for i in range(n_one)]
-    double_s_one_s = np.inf
-    for _ in range(3):
-        t = time.perf_counter()
-        mine = np.array([double_s(task, lim).duration for task in tasks])
-        double_s_one_s = min(double_s_one_s, (time.perf_counter() - t) / n_one)
+    ref = np.array([_ruckig_call(r, inp, traj, q0[i], q1[i], v0[i], v1[i]) for i in range(n_one)])
+    mine = np.array([double_s(task, lim).duration for task in tasks])
+    ruckig_one_s, double_s_one_s = _interleaved_call_times(
+        [lambda i=i: _ruckig_call(r, inp, traj, q0[i], q1[i], v0[i], v1[i]) for i in range(n_one)],
+        [lambda task=task: double_s(task, lim) for task in tasks],
+    )
     # Rest to rest (the closed forms of `double_s._scalar`), same rule for both peers. The moving
     # problems above take `double_s._scalar_moving` where every joint's move is far, else the batch.
     zero7 = np.zeros(dof)
     rest_tasks = [JointTask(np.stack([q0[i], q1[i]])) for i in range(n_one)]
-    ruckig_rest_s = double_s_rest_s = np.inf
-    for _ in range(3):
-        t = time.perf_counter()
-        rest_ref = np.array([_ruckig_call(r, inp, traj, q0[i], q1[i], zero7, zero7) for i in range(n_one)])
-        ruckig_rest_s = min(ruckig_rest_s, (time.perf_counter() - t) / n_one)
-        t = time.perf_counter()
-        rest_mine = np.array([double_s(task, lim).duration for task in rest_tasks])
-        double_s_rest_s = min(double_s_rest_s, (time.perf_counter() - t) / n_one)
+    rest_ref = np.array([_ruckig_call(r, inp, traj, q0[i], q1[i], zero7, zero7) for i in range(n_one)])
+    rest_mine = np.array([double_s(task, lim).duration for task in rest_tasks])
+    ruckig_rest_s, double_s_rest_s = _interleaved_call_times(
+        [lambda i=i: _ruckig_call(r, inp, traj, q0[i], q1[i], zero7, zero7) for i in range(n_one)],
+        [lambda task=task: double_s(task, lim) for task in rest_tasks],
+    )
     batch_per_problem_s = np.inf
     for _ in range(3):
         t = time.perf_counter()
@@ -99,11 +111,11 @@ def main() -> dict:
         overshoot_a.append(float(np.max(tp.peak(2) / lim.acceleration)) - 1.0)
 
     # Issue 18: via_velocities = "optimal" through 10 waypoints x 7 DOF, against ruckig stopping
-    # at each (its free version has no waypoints: 9 calls), same waypoints, best of 3 each.
+    # at each (its free version has no waypoints: 9 calls), same waypoints, best of 5 each.
     wp10 = rng.uniform(lim.position_lower + 0.3, lim.position_upper - 0.3, (10, dof))
     zero = np.zeros(dof)
     optimal_s = ruckig_stop_s = np.inf
-    for _ in range(3):
+    for _ in range(5):
         t = time.perf_counter()
         double_s(JointTask(wp10), lim, via_velocities="optimal")
         optimal_s = min(optimal_s, time.perf_counter() - t)
