@@ -39,23 +39,21 @@ def _ruckig_call(r, inp, traj, q0, q1, v0, v1) -> float:
     return traj.duration
 
 
-def _interleaved_call_times(calls_a, calls_b, repeats: int = 5) -> tuple[float, float]:
-    """Mean over problems of each call's fastest of `repeats` runs (s), peer a and b alternating.
+def _call_times(calls_a, calls_b, repeats: int = 5) -> tuple[float, float]:
+    """Mean over problems of each call's fastest of `repeats` runs (s), for peers a and b.
 
-    The machine is shared: timing each peer's calls next to the other's, and keeping each call's
-    best run, is the same rule for both and leaves the ratio far less at the mercy of other load
-    than timing whole blocks of one peer, then the other.
+    The machine is shared: each call's best run, rather than the best of whole blocks, keeps
+    the ratio steadier under other load; the same rule for both. Each repeat runs all of a's
+    calls, then all of b's, so neither runs with its caches cold from the other.
     """
-    best_a, best_b = np.full(len(calls_a), np.inf), np.full(len(calls_b), np.inf)
+    best = [np.full(len(calls_a), np.inf), np.full(len(calls_b), np.inf)]
     for _ in range(repeats):
-        for i, (a, b) in enumerate(zip(calls_a, calls_b, strict=True)):
-            t = time.perf_counter()
-            a()
-            best_a[i] = min(best_a[i], time.perf_counter() - t)
-            t = time.perf_counter()
-            b()
-            best_b[i] = min(best_b[i], time.perf_counter() - t)
-    return float(best_a.mean()), float(best_b.mean())
+        for calls, out in zip((calls_a, calls_b), best, strict=True):
+            for i, call in enumerate(calls):
+                t = time.perf_counter()
+                call()
+                out[i] = min(out[i], time.perf_counter() - t)
+    return float(best[0].mean()), float(best[1].mean())
 
 
 def main() -> dict:
@@ -70,7 +68,7 @@ def main() -> dict:
     tasks = [JointTask(np.stack([q0[i], q1[i]]), velocities=np.stack([v0[i], v1[i]])) for i in range(n_one)]
     ref = np.array([_ruckig_call(r, inp, traj, q0[i], q1[i], v0[i], v1[i]) for i in range(n_one)])
     mine = np.array([double_s(task, lim).duration for task in tasks])
-    ruckig_one_s, double_s_one_s = _interleaved_call_times(
+    ruckig_one_s, double_s_one_s = _call_times(
         [lambda i=i: _ruckig_call(r, inp, traj, q0[i], q1[i], v0[i], v1[i]) for i in range(n_one)],
         [lambda task=task: double_s(task, lim) for task in tasks],
     )
@@ -80,7 +78,7 @@ def main() -> dict:
     rest_tasks = [JointTask(np.stack([q0[i], q1[i]])) for i in range(n_one)]
     rest_ref = np.array([_ruckig_call(r, inp, traj, q0[i], q1[i], zero7, zero7) for i in range(n_one)])
     rest_mine = np.array([double_s(task, lim).duration for task in rest_tasks])
-    ruckig_rest_s, double_s_rest_s = _interleaved_call_times(
+    ruckig_rest_s, double_s_rest_s = _call_times(
         [lambda i=i: _ruckig_call(r, inp, traj, q0[i], q1[i], zero7, zero7) for i in range(n_one)],
         [lambda task=task: double_s(task, lim) for task in rest_tasks],
     )
