@@ -8,8 +8,9 @@ change :math:`v_0 \to x`, a cruise, a change :math:`x \to v_f`, with every
 branch's polynomial roots, including the profiles that first move away from
 the goal (x of the other sign) that non-zero boundary velocities can need.
 Durations agree with ruckig's to ~1e-10 (tests/planners/test_jerk_limited.py).
-Small batches of rows at rest at both ends skip the batched root solver for the
-closed forms of `_scalar` (`_sync.SCALAR_MAX_ROWS`): same profiles, a fraction of the cost.
+Small batches (`_sync.SCALAR_MAX_ROWS`) skip the batched root solver when every row is at
+rest at both ends (closed forms of `_scalar`) or moving with a displacement far enough that
+no duration is blocked (`_scalar_moving`, plain floats): same profiles, a fraction of the cost.
 
 Synchronisation (option `sync`):
 
@@ -63,6 +64,10 @@ class JerkLimitedTrajectory(PiecewisePolynomial):
     def __init__(self, breakpoints: ArrayLike, coefficients: ArrayLike, sync_mode: str) -> None:
         super().__init__(breakpoints, coefficients)
         self._sync_mode = sync_mode
+
+    def _with_sync(self, sync_mode: str) -> JerkLimitedTrajectory:
+        self._sync_mode = sync_mode
+        return self
 
     @property
     def sync_mode(self) -> str:
@@ -203,30 +208,57 @@ def double_s(
 
 def _chain(task: JointTask, limits: JointLimits, vel, vmax, amax, jmax, sync, duration):
     """One segment per pair of waypoints, passing each at its row of `vel`; position limits checked."""
-    xs, cs, t0 = [], [], 0.0
     wp = task.waypoints
     if sync == "time" and duration is None:  # every segment in one batched solve
-        pieces = [(p.breakpoints, p.coefficients)
-                  for p in batch_double_s(wp[:-1], wp[1:], vel[:-1], vel[1:], vmax, amax, jmax)]
+        pieces = _batch_pieces(wp[:-1], wp[1:], vel[:-1], vel[1:], vmax, amax, jmax)
     else:
         pieces = [plan_segment(wp[k], wp[k + 1], vel[k], vel[k + 1], vmax, amax, jmax,
                                sync=sync, duration=duration) for k in range(wp.shape[0] - 1)]
-    for k, (x, c) in enumerate(pieces):
-        xs.append(x[:-1] + t0 if k < wp.shape[0] - 2 else x + t0)
-        cs.append(c)
-        t0 += float(x[-1])
-    x, c = np.concatenate(xs), np.concatenate(cs, axis=1)
-    traj = JerkLimitedTrajectory(x, c, sync)
-    lo, hi = position_range(x, c)
+    if len(pieces) == 1:
+        x, c = pieces[0]
+    else:
+        xs, cs, t0 = [], [], 0.0
+        for k, (x, c) in enumerate(pieces):
+            xs.append(x[:-1] + t0 if k < wp.shape[0] - 2 else x + t0)
+            cs.append(c)
+            t0 += float(x[-1])
+        x, c = np.concatenate(xs), np.concatenate(cs, axis=1)
+    if not vel.any():
+        # At rest at every waypoint each segment's velocity keeps one sign (0 -> x -> 0, x of the
+        # displacement's sign), so the positions stay between the waypoints: the range is exact.
+        lo, hi = wp.min(axis=0), wp.max(axis=0)
+    else:
+        lo, hi = _outer_range(x, c)
     tol = 1e-9 * (1.0 + np.abs(wp).max())
     out = (lo < limits.position_lower - tol) | (hi > limits.position_upper + tol)
-    if np.any(out):
+    if vel.any() and out.any():  # the outer bound touches a limit: the exact range decides
+        lo, hi = position_range(x, c)
+        out = (lo < limits.position_lower - tol) | (hi > limits.position_upper + tol)
+    if out.any():
         j = int(np.argmax(out))
         raise PlannerError(
             f"double_s leaves the joint range of joint {j}: reaches [{lo[j]:.6g}, {hi[j]:.6g}] rad, "
             f"limits [{limits.position_lower[j]:.6g}, {limits.position_upper[j]:.6g}] rad"
         )
-    return traj
+    if len(pieces) > 1:  # a chain's breakpoints are offset by sums: checked as any others
+        return JerkLimitedTrajectory(x, c, sync)
+    if not np.isfinite(c).all():  # finite by construction: this guards that promise
+        raise PlannerError("double_s built non-finite cubic pieces (a bug: please report the task)")
+    return JerkLimitedTrajectory._unchecked(x, c)._with_sync(sync)
+
+
+def _outer_range(x: np.ndarray, coeffs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r"""Bounds (dof,) containing the range of cubic pieces, in half the array operations of `position_range`.
+
+    On a piece of width h, :math:`q(t)` is the chord between its end values plus
+    :math:`t (t - h) (c_2 + c_3 (t + h))`, at most :math:`h^2 (|c_2| + 2 h |c_3|) / 4` in size:
+    when these bounds are inside the limits, the motion is too.
+    """
+    c3, c2, c1, c0 = coeffs
+    h = np.diff(x)[:, None]
+    end = c0 + h * (c1 + h * (c2 + h * c3))
+    bow = 0.25 * h * h * (np.abs(c2) + 2.0 * h * np.abs(c3))
+    return (np.minimum(c0, end) - bow).min(axis=0), (np.maximum(c0, end) + bow).max(axis=0)
 
 
 def batch_min_durations(q0, q1, v0, v1, vmax, amax, jmax) -> np.ndarray:
@@ -268,15 +300,29 @@ def batch_double_s(q0, q1, v0, v1, vmax, amax, jmax) -> list[JerkLimitedTrajecto
                 f"`{name}` exceeds the velocity limit: max |{name}| / vmax = "
                 f"{float(np.max(np.abs(v) / vmax))}"
             )
-    vm, am, jm = (x * (1.0 - _MARGIN) for x in (vmax, amax, jmax))
-    v0c, v1c = np.clip(v0, -vm, vm), np.clip(v1, -vm, vm)
-    rows = sync_._Rows(*((q1 - q0).ravel(), v0c.ravel(), v1c.ravel(), vm.ravel(), am.ravel(), jm.ravel()))
-    n, dof = shape
+    return [JerkLimitedTrajectory._unchecked(x, c)._with_sync("time")
+            for x, c in _batch_pieces(q0, q1, v0, v1, vmax, amax, jmax)]
+
+
+def _batch_pieces(q0, q1, v0, v1, vmax, amax, jmax) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Breakpoints and cubic coefficients of `batch_double_s`'s problems, checked float arrays.
+
+    q0, q1, v0, v1 are (N, dof); the limits (N, dof) or (dof,) (repeated per problem). Plain array
+    arithmetic rather than `np.broadcast_arrays` and `np.clip`: for one small motion their Python
+    overhead is a sizeable part of the plan.
+    """
+    n, dof = q0.shape
+
+    def rows_of(x):
+        x = x * (1.0 - _MARGIN)
+        return x.ravel() if x.size == n * dof else np.tile(x, n)
+
+    vm, am, jm = rows_of(vmax), rows_of(amax), rows_of(jmax)
+    v0c = np.minimum(np.maximum(v0.ravel(), -vm), vm)
+    v1c = np.minimum(np.maximum(v1.ravel(), -vm), vm)
+    rows = sync_._Rows((q1 - q0).ravel(), v0c, v1c, vm, am, jm)
     t, optimum = sync_.sync_durations(rows, n, t_min=np.full(n, _MIN_DURATION_S))
     durations, jerks = sync_.profiles_for(rows, np.repeat(t, dof), optimum)
-    out = []
-    for g in range(n):
-        s = slice(g * dof, (g + 1) * dof)
-        x, c = union_pieces(q0[g], v0c[g], np.zeros(dof), durations[s], jerks[s], float(t[g]))
-        out.append(JerkLimitedTrajectory(x, c, "time"))
-    return out
+    a0 = np.zeros(dof)
+    return [union_pieces(q0[g], v0c[g * dof:(g + 1) * dof], a0, durations[g * dof:(g + 1) * dof],
+                         jerks[g * dof:(g + 1) * dof], float(t[g])) for g in range(n)]
