@@ -97,7 +97,7 @@ def test_double_s_trajectories_agree_between_paths(problem, stretch):
         m.setattr(sync_, "SCALAR_MAX_ROWS", 0)
         want = double_s(task, lim, duration=duration)
     assert got.duration == pytest.approx(want.duration, rel=1e-9)
-    t = np.linspace(0.0, want.duration, 201)
+    t = np.linspace(0.0, min(got.duration, want.duration), 201)  # past its end a trajectory rests
     a, b = got.sample(t), want.sample(t)
     scale = 1.0 + np.abs(delta).max()
     for order, (x, y) in enumerate(((a.q, b.q), (a.qd, b.qd), (a.qdd, b.qdd))):
@@ -116,10 +116,13 @@ def test_zero_displacement_is_a_hold_on_both_paths():
     assert dur[0, 3] == pytest.approx(t[0], rel=1e-12)
 
 
-def test_moving_rows_and_large_batches_take_the_batch_path():
+def test_near_moving_rows_and_large_batches_take_the_batch_path():
     one = np.ones(4)
     assert sync_._Rows(one, 0 * one, 0 * one, one, one, one).scalar()
-    assert not sync_._Rows(one, 0.1 * one, 0 * one, one, one, one).scalar()
+    # moving with |D| beyond w^2 + 2w (w = 0.1 here: 0.21): far, scalar; one row within it: batch
+    assert sync_._Rows(one, 0.1 * one, 0 * one, one, one, one).scalar()
+    near = np.array([1.0, 1.0, 0.2, 1.0])
+    assert not sync_._Rows(near, 0.1 * one, 0 * one, one, one, one).scalar()
     big = np.ones(sync_.SCALAR_MAX_ROWS + 1)
     assert not sync_._Rows(big, 0 * big, 0 * big, big, big, big).scalar()
 
