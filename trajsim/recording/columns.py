@@ -8,8 +8,6 @@ array already is contiguous in the right type.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-
 import numpy as np
 import pyarrow as pa
 import rerun as rr
@@ -132,19 +130,15 @@ def send_scalars(rec: rr.RecordingStream, t: np.ndarray, entities: dict[str, np.
     rec.send_record_batch(pa.RecordBatch.from_arrays(columns, schema=pa.schema(fields)), index=TIMELINE)
 
 
-def send_static(
-    rec: rr.RecordingStream, entities: Mapping[str, rr.AsComponents | Sequence[rr.AsComponents]]
-) -> None:
-    """Static archetypes of many entities (a series' style, a geom's pose and shape) in one
-    `send_record_batch`: one `rec.log` each costs ~0.15 ms, and every joint series entity
-    has its style, every geom of every planner's arm its shape."""
+def send_static(rec: rr.RecordingStream, entities: dict[str, rr.AsComponents]) -> None:
+    """Static archetypes of many entities (a series' style) in one `send_record_batch`: one
+    `rec.log` each costs ~0.15 ms, and every joint series entity has its style."""
     fields: list[pa.Field] = []
     columns: list[pa.Array] = []
-    for entity, archetypes in entities.items():
-        for archetype in archetypes if isinstance(archetypes, Sequence) else (archetypes,):
-            for descriptor, column in _one_row_batches(archetype):
-                fields.append(_field(entity, descriptor, column.type))
-                columns.append(column)
+    for entity, archetype in entities.items():
+        for descriptor, column in _one_row_batches(archetype):
+            fields.append(_field(entity, descriptor, column.type))
+            columns.append(column)
     if columns:
         rec.send_record_batch(pa.RecordBatch.from_arrays(columns, schema=pa.schema(fields)), index=None)
 
@@ -158,7 +152,7 @@ def _one_row_batches(archetype: rr.AsComponents) -> list[tuple[rr.ComponentDescr
     cached = _ROWS.get(key)
     if cached is not None and cached[0] is archetype:
         return cached[1]
-    if len(_ROWS) > 256:  # styles and one arm's geoms are few: a bound on what is held
+    if len(_ROWS) > 1024:  # styles are few (cached by `series.series_style`): a bound, not an eviction policy
         _ROWS.clear()
     built = []
     for batch in archetype.as_component_batches():

@@ -17,7 +17,7 @@ import numpy as np
 import rerun as rr
 from scipy.spatial.transform import Rotation
 
-from trajsim.recording.columns import TimeIndex, scalars_column, send_static, time_column, vectors_column
+from trajsim.recording.columns import TimeIndex, scalars_column, time_column, vectors_column
 from trajsim.results import PoseReference
 from trajsim.rotations import angle_between
 from trajsim.sim.log import SimLog
@@ -128,8 +128,9 @@ def arm_geometry(model: mujoco.MjModel) -> Geometry:
 
 
 def log_arm_geometry(rec: rr.RecordingStream, root: str, geometry: Geometry) -> None:
-    """The static arm of `arm_geometry` under `{root}/arm`, in one record batch."""
-    send_static(rec, {f"{root}/arm/{path}": archetypes for path, archetypes in geometry})
+    """The static arm of `arm_geometry` under `{root}/arm`."""
+    for path, archetypes in geometry:
+        rec.log(f"{root}/arm/{path}", *archetypes, static=True)
 
 
 def pose_rows(t: np.ndarray, rate_hz: float) -> np.ndarray:
