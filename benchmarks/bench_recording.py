@@ -3,7 +3,7 @@
 The peer is the simulation itself (`trajsim.sim.simulate`, computed torque).
 Two targets: the marginal cost of logging a planner (`Recording.add`) at most
 10 % of its simulation time, and the fixed cost of a file (opening; at `close`
-the limits, the layout with its per-joint mappings, the flush and the footer)
+the limits, the layout, the flush and the footer)
 at most 60 ms. Two ways to count the recording, both printed:
 
 - streamed (the target's number): what `trajsim run --rrd` spends recording.
