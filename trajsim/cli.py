@@ -33,21 +33,52 @@ def _output_file(flag: str, path: str | None) -> None:
         raise ScenarioError(path, flag, f"directory does not exist: {Path(path).parent}")
 
 
-def _open_recording(args: argparse.Namespace, scenario, robot, labels: list[str]):
-    """The `--rrd` recording (guarded: its failure costs it only, said in one line), open before the
-    first planner runs so that each is logged as it finishes; a bad path or label is bad input."""
-    if not args.rrd:
+LIVE_FLAGS = ("connect", "serve", "spawn")
+
+
+def _live_mode(verb: str, args: argparse.Namespace) -> str | None:
+    """Which of `--connect`, `--serve`, `--spawn` was given (at most one: more is bad input)."""
+    given = [name for name in LIVE_FLAGS if getattr(args, name) not in (None, False)]
+    if len(given) > 1:
+        flags = " and ".join(f"--{name}" for name in given)
+        raise ScenarioError(f"trajsim {verb}", f"--{given[1]}",
+                            f"{flags} cannot be combined: stream to one viewer")  # fmt: skip
+    return given[0] if given else None
+
+
+def _open_live(verb: str, args: argparse.Namespace, mode: str | None, **kwargs):
+    """The viewer `--connect` / `--serve` / `--spawn` names, ready before the first planner runs;
+    one that cannot be had (nothing listening, no display) is bad input."""
+    if mode is None:
+        return None
+    from trajsim.recording.live import open_live
+
+    try:
+        live = open_live(mode, args.connect or None, **kwargs)
+    except ValueError as exc:
+        raise ScenarioError(f"trajsim {verb}", f"--{mode}", str(exc)) from None
+    print(live.announce(), file=sys.stderr, flush=True)
+    return live
+
+
+def _open_recording(args: argparse.Namespace, scenario, robot, labels: list[str], live=None):
+    """The `--rrd` recording and/or the live stream (guarded: its failure costs it only, said in one
+    line), open before the first planner runs so that each is logged as it finishes; a bad path or
+    label is bad input."""
+    if not args.rrd and live is None:
         return contextlib.nullcontext()
     from trajsim.recording.record import GuardedRecording, Recording
 
+    where = args.rrd or live.url
     try:
         recording = Recording(
-            args.rrd, scenario_name=scenario.name, robot=robot, scenario_text=scenario.text, labels=labels
-        )
+            args.rrd, scenario_name=scenario.name, robot=robot, scenario_text=scenario.text, labels=labels,
+            live=None if live is None else live.sink(),
+        )  # fmt: skip
     except ValueError as exc:
-        raise ScenarioError(args.rrd, "--rrd", str(exc)) from None
+        raise ScenarioError(where, "--rrd", str(exc)) from None
     return GuardedRecording(
-        recording, on_error=lambda why: _err(f"{args.rrd}: recording failed, not written: {why}")
+        recording, on_error=lambda why: _err(f"{where}: recording failed, not written: {why}")
     )
 
 
@@ -58,6 +89,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from trajsim.results import ScenarioResult
     from trajsim.scenario.parse import load_scenario
 
+    mode = _live_mode("run", args)
     _output_file("--json", args.json)
     _output_file("--rrd", args.rrd)
     scenario = load_scenario(args.scenario)
@@ -65,7 +97,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     labels = [p.name for p in scenario.planners if not args.planner or p.name in args.planner]
     results = {}
     interrupted = False
-    with _open_recording(args, scenario, robot, labels) as recording:
+    live = _open_live("run", args, mode)
+    with _open_recording(args, scenario, robot, labels, live) as recording:
         try:
             for _, result in iter_scenario(scenario, only=args.planner or None, robot=robot):
                 results[result.label] = result
@@ -91,14 +124,23 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(format_table(outcome))
         if args.json:
             print(f"wrote {args.json}", file=sys.stderr)
-        if recording is not None and recording.written:
+        if recording is not None and recording.written and args.rrd:
             size_mb = Path(args.rrd).stat().st_size / 1e6
             took = f"{size_mb:.1f} MB; recording took {recording.recording.busy_s:.2f} s"
             print(f"wrote {args.rrd} ({took})", file=sys.stderr)
     if interrupted:
+        _stop_live(live, recording)
         return ExitCode.INTERRUPTED
     recording_failed = recording is not None and recording.error is not None
+    if live is not None and recording is not None and recording.written:
+        live.wait("run")  # --serve: until Ctrl-C
+    _stop_live(live, recording)
     return ExitCode.FAILED if failures or recording_failed else ExitCode.OK
+
+
+def _stop_live(live, recording) -> None:
+    if live is not None and recording is not None and recording.recording is not None:
+        recording.recording.stop()
 
 
 def _check_sample_count(scenario_path: str, duration_s: float, rate_hz: float) -> None:
@@ -283,6 +325,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
             tolerance=args.tolerance,
             figures=not args.no_figures,
             recordings="viewer" if args.rrd and args.viewer else args.rrd,
+            live=_live_mode("bench", args),
+            connect=args.connect or None,
         )
     except ValueError as exc:
         raise ScenarioError("trajsim bench", "--tolerance", str(exc)) from None
@@ -292,6 +336,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from trajsim.sweep.trials import sweep_command
 
     return sweep_command(args)
+
+
+def _live_flags(p: argparse.ArgumentParser) -> None:
+    """`--connect [URL]`, `--serve`, `--spawn`: stream the recording live (one of them; with or without
+    --rrd)."""
+    p.add_argument("--connect", nargs="?", const="", default=None, metavar="URL",
+                   help="stream to a running Rerun viewer (default: Rerun's, "
+                   "rerun+http://127.0.0.1:9876/proxy; a port number will do)")  # fmt: skip
+    p.add_argument("--serve", action="store_true",
+                   help="host the web viewer here and print its address; serves until Ctrl-C after the run")
+    p.add_argument("--spawn", action="store_true", help="start the native Rerun viewer (needs a display)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -304,6 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planner", action="append", metavar="NAME", help="only this planner (repeatable)")
     p.add_argument("--json", metavar="FILE", help="write results as JSON")
     p.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
+    _live_flags(p)
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_run)
 
@@ -335,6 +391,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --rrd: screenshot every tab of each recording in the web viewer (headless Chromium), "
         "DIR/<stem>/viewer/, and fail on a pane that draws nothing",
     )
+    _live_flags(p)
     p.add_argument("--jobs", type=int, default=None, metavar="N", help="parallel jobs (default: cores)")
     p.set_defaults(func=cmd_bench)
 

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 from trajsim import __version__
 from trajsim.bench.gates import baseline_coverage, baseline_failures, parse_tolerances
 from trajsim.bench.pool import Worker, run_tasks, set_headless_gl
-from trajsim.errors import ExitCode, TrajsimError, one_line
+from trajsim.errors import ExitCode, ScenarioError, TrajsimError, one_line
 from trajsim.report import clean, write_json
 from trajsim.results import Status
 
@@ -40,13 +40,20 @@ def find_scenarios(paths: Sequence[str]) -> list[Path]:
 
 
 def bench_one(
-    path: str, out_dir: str, figures: bool, keys: dict[str, str], recordings: bool | str = False
+    path: str,
+    out_dir: str,
+    figures: bool,
+    keys: dict[str, str],
+    recordings: bool | str = False,
+    live_url: str | None = None,
 ) -> dict[str, Any]:
     """Run one scenario in a worker: its JSON entry, Markdown table, figure and recording paths.
 
     `keys` maps each path to its key in results.json, which names its folder of
     figures and its recording (`<key>/<key>.rrd`, with `recordings`; `recordings="viewer"`
     also screenshots and checks every tab of it in the web viewer, `<key>/viewer/`).
+    `live_url`: also stream the recording to the Rerun viewer there (`--connect`,
+    `--serve`, `--spawn`), as its own recording, each planner as it finishes.
     """
     from trajsim.pipeline.run import run_scenario
     from trajsim.report import format_markdown, to_json
@@ -57,8 +64,10 @@ def bench_one(
     recorded: dict[str, str] = {}
     try:
         scenario = load_scenario(path)
-        if recordings:
-            robot, result, recorded = _run_recorded(scenario, Path(out_dir), key, recordings == "viewer")
+        if recordings or live_url:
+            robot, result, recorded = _run_recorded(
+                scenario, Path(out_dir), key, recordings == "viewer", live_url, file=bool(recordings)
+            )
         else:
             robot, result = run_scenario(scenario)
     except TrajsimError as exc:
@@ -76,13 +85,20 @@ def bench_one(
 
 
 def _run_recorded(
-    scenario: Scenario, out: Path, key: str, viewer: bool = False
+    scenario: Scenario,
+    out: Path,
+    key: str,
+    viewer: bool = False,
+    live_url: str | None = None,
+    file: bool = True,
 ) -> tuple[Robot, ScenarioResult, dict[str, Any]]:
-    """Run `scenario`, logging each planner to `out/<key>/<key>.rrd` as it finishes (as `trajsim run --rrd`).
+    """Run `scenario`, logging each planner to `out/<key>/<key>.rrd` (with `file`) and/or to the
+    viewer at `live_url` as it finishes (as `trajsim run --rrd` / `--connect`).
 
     A recording that fails costs the recording only (`GuardedRecording`): no file, and the
     entry's `recording_error` says why (the bench then fails on it); else `recording` holds
-    the file's path relative to `out`.
+    the file's path relative to `out`. Each scenario is its own Rerun application
+    (`trajsim/<key>`), so that a viewer showing several keeps each one's layout.
     """
     from trajsim.pipeline.run import run_scenario
     from trajsim.pipeline.validate import load_scenario_robot
@@ -91,17 +107,25 @@ def _run_recorded(
 
     robot = load_scenario_robot(scenario)
     relative = f"{key}/{key}.rrd"
-    (out / key).mkdir(parents=True, exist_ok=True)
+    if file:
+        (out / key).mkdir(parents=True, exist_ok=True)
     labels = [p.name for p in scenario.planners]
+    live = None
+    if live_url is not None:
+        import rerun as rr
+
+        live = rr.GrpcSink(live_url)
     with GuardedRecording.open(
-        out / relative, scenario_name=scenario.name, robot=robot, scenario_text=scenario.text, labels=labels
-    ) as recording:
+        out / relative if file else None, scenario_name=scenario.name, robot=robot,
+        scenario_text=scenario.text, labels=labels, live=live, application_id=f"trajsim/{key}",
+    ) as recording:  # fmt: skip
         _, result = run_scenario(scenario, on_result=lambda _, r: recording.add(r), robot=robot)
         if result.planners:
             recording.close(format_markdown(result))
+    where = relative if file else f"{live_url} ({key})"
     if recording.error is not None:
-        return robot, result, {"recording_error": f"{relative}: {recording.error}"}
-    if not recording.written or recording.recording is None:
+        return robot, result, {"recording_error": f"{where}: {recording.error}"}
+    if not file or not recording.written or recording.recording is None:
         return robot, result, {}
     if not viewer:
         return robot, result, {"recording": relative}
@@ -259,6 +283,20 @@ def _entry_failed(entry: dict[str, Any]) -> bool:
     return "error" in entry or bool(entry.get("failed_expectations"))
 
 
+def _open_live(mode: str | None, url: str | None, out: Path):
+    """The viewer every worker streams to (None without `mode`); one that cannot be had is bad input."""
+    if mode is None:
+        return None
+    from trajsim.recording.live import open_live
+
+    try:
+        viewer = open_live(mode, url, workers=True, title=f"trajsim bench {out}")
+    except ValueError as exc:
+        raise ScenarioError("trajsim bench", f"--{mode}", str(exc)) from None
+    print(viewer.announce(), file=sys.stderr, flush=True)
+    return viewer
+
+
 def run_bench(
     paths: Sequence[str],
     *,
@@ -269,6 +307,8 @@ def run_bench(
     figures: bool = True,
     recordings: bool | str = False,
     worker: Worker = bench_one,
+    live: str | None = None,
+    connect: str | None = None,
 ) -> int:
     """Run the suite; exit code 0 clean, 1 on a failed gate, crash or recording, 2 on bad input,
     130 interrupted.
@@ -276,6 +316,9 @@ def run_bench(
     Args:
         recordings: also write each scenario's Rerun recording, `out_dir/<key>/<key>.rrd`;
             "viewer": and screenshot and check its tabs in the web viewer, `out_dir/<key>/viewer/`.
+        live: "connect", "serve" or "spawn": stream every scenario's recording, from its
+            worker, to one Rerun viewer (`trajsim.recording.live`; `connect` is the URL of
+            "connect"); "serve" keeps serving after the suite until Ctrl-C.
         worker: what each worker process runs per scenario,
             `worker(path, out_dir, figures, keys, recordings)`; a module-level function.
             Tests pass one that crashes to check crash handling.
@@ -332,10 +375,11 @@ def run_bench(
         else:
             on_done(str(f), {"path": str(f), "error": error, "wall_time_s": 0.0}, None)
     interrupted = False
+    viewer = _open_live(live, connect, out) if runnable else None
     if runnable:
         set_headless_gl()
         try:
-            args = (str(out), figures, keys, recordings)
+            args = (str(out), figures, keys, recordings) + (() if viewer is None else (viewer.url,))
             run_tasks(runnable, worker, args, jobs, lambda p, e, r: on_done(p, e, r))
         except KeyboardInterrupt:
             interrupted = True
@@ -368,6 +412,11 @@ def run_bench(
         f"({len(entries)} scenario(s), {time.perf_counter() - start:.1f} s, {jobs} job(s))",
         file=sys.stderr,
     )
+    if viewer is not None:
+        viewer.log_summary((out / "summary.md").read_text(encoding="utf-8"))
+        if not interrupted:
+            viewer.wait("bench")  # --serve: until Ctrl-C
+        viewer.close()
     if interrupted:
         print(f"interrupted: did not finish {', '.join(unfinished) or 'nothing'}", file=sys.stderr)
         return ExitCode.INTERRUPTED

@@ -70,6 +70,7 @@ from urllib.parse import quote
 
 import numpy as np
 import rerun as rr
+import rerun_bindings as rr_bindings
 
 from trajsim.errors import ExitCode
 from trajsim.recording.blueprint import Logged, TabLayout, build_blueprint, has_log, layout_tabs, planner_root
@@ -169,10 +170,18 @@ class Recording:
     status and an error entry.
 
     Args:
+        path: the `.rrd` to write; None for none (then `live` is the only sink).
         labels: planner labels known up front, checked now for entity-path
             collisions (each added label is checked again).
         pose_rate_hz: rate of the 3D body poses (the viewer needs no more than
             its frame rate); time series keep every logged sample.
+        live: a Rerun sink that gets the same stream (`recording.live.Live.sink`: a
+            `GrpcSink` to a viewer, or a `GrpcServerSink` this process hosts). Each `add`
+            then also sends the layout of the planners so far, so that the viewer shows
+            them laid out as they arrive (a file without `live` holds the final layout only).
+            `close` completes the file and leaves a hosted server serving until `stop`.
+        application_id: Rerun's application id; the viewer keeps one layout per id, so
+            recordings shown side by side in one viewer (`trajsim bench`) need their own.
 
     Raises:
         ValueError: missing directory, bad `pose_rate_hz`, or labels that
@@ -186,19 +195,23 @@ class Recording:
 
     def __init__(
         self,
-        path: str | Path,
+        path: str | Path | None,
         *,
         scenario_name: str,
         robot: Robot,
         scenario_text: str = "",
         labels: Iterable[str] = (),
         pose_rate_hz: float = 100.0,
+        live: Any = None,
+        application_id: str = APPLICATION_ID,
     ) -> None:
         start = perf_counter()
-        self.path = Path(path)
+        if path is None and live is None:
+            raise ValueError("a recording needs a `path` or a `live` sink")
+        self.path = None if path is None else Path(path)
         if not (np.isfinite(pose_rate_hz) and pose_rate_hz > 0.0):
             raise ValueError(f"`pose_rate_hz` must be positive and finite, got {pose_rate_hz!r}")
-        if not self.path.parent.is_dir():
+        if self.path is not None and not self.path.parent.is_dir():
             raise ValueError(f"`path` directory does not exist: {self.path.parent}")
         labels = list(labels)
         roots = [planner_root(label) for label in labels]
@@ -212,12 +225,21 @@ class Recording:
         self._roots: dict[str, str] = {}
         self._geometry: Geometry | None = None
         self._span: tuple[float, float] | None = None
-        # Not tempfile.mkstemp: its 0600 mode would survive os.replace; this name honours the umask.
-        self._tmp = self.path.with_name(f".{self.path.name}.{uuid.uuid4().hex}.tmp")
-        os.close(os.open(self._tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
-        self._rec: rr.RecordingStream | None = rr.RecordingStream(APPLICATION_ID)
+        self._live = live
+        self._serving: rr.RecordingStream | None = None
+        self._tmp: Path | None = None
+        if self.path is not None:
+            # Not tempfile.mkstemp: its 0600 mode would survive os.replace; this name honours the umask.
+            self._tmp = self.path.with_name(f".{self.path.name}.{uuid.uuid4().hex}.tmp")
+            os.close(os.open(self._tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+        # A recording id of its own: the default derives from the process's authkey, which
+        # spawned workers share, and recordings with one id merge in a viewer.
+        self._rec: rr.RecordingStream | None = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
         try:
-            self._rec.save(self._tmp)
+            if live is None:
+                self._rec.save(self._tmp)
+            else:
+                self._rec.set_sinks(*([] if self._tmp is None else [rr.FileSink(self._tmp)]), live)
             self._rec.send_recording_name(scenario_name)
             self._rec.log("/scenario", _markdown(scenario_markdown(scenario_name, robot.name, scenario_text)),
                           static=True)  # fmt: skip
@@ -257,8 +279,11 @@ class Recording:
             if self._span is not None:
                 first, last = min(self._span[0], first), max(self._span[1], last)
             self._span = (first, last)
+        if self._live is not None:  # a viewer watching: lay out what has arrived
+            rec.send_blueprint(build_blueprint(self._robot, self._results, self._logged),
+                               make_active=True, make_default=True)  # fmt: skip
 
-    def close(self, table_markdown: str = "") -> Path:
+    def close(self, table_markdown: str = "") -> Path | None:
         """Add the limits, the metrics table and the layout, complete the file, and move it to `path`."""
         rec, start = self._stream(), perf_counter()
         try:
@@ -271,9 +296,15 @@ class Recording:
             self.tabs = layout_tabs(self._robot, self._results, self._logged)
             rec.send_blueprint(layout, make_active=True, make_default=True)
             rec.flush()
-            rec.disconnect()  # closes the file sink, writing the footer
+            if isinstance(self._live, rr.GrpcServerSink):
+                # Completes the file (its footer), keeping the server: reviewers may still connect.
+                rr_bindings.finalize_deferred_sinks(recording=rec.to_native())
+                self._serving = rec
+            else:
+                rec.disconnect()  # closes the file sink, writing the footer, and a viewer's connection
             self._rec = None
-            os.replace(self._tmp, self.path)
+            if self._tmp is not None and self.path is not None:
+                os.replace(self._tmp, self.path)
         except BaseException:
             self.discard()
             raise
@@ -281,13 +312,20 @@ class Recording:
             self.busy_s += perf_counter() - start
         return self.path
 
+    def stop(self) -> None:
+        """Shut down the server a `GrpcServerSink` hosts (`close` leaves it serving)."""
+        if self._serving is not None:
+            self._serving.disconnect()
+            self._serving = None
+
     def discard(self) -> None:
         """Stop writing and remove the temporary file; an existing file at `path` is left alone."""
         if self._rec is not None:
             self._rec.disconnect()
             self._rec = None
-        with contextlib.suppress(OSError):
-            self._tmp.unlink()
+        if self._tmp is not None:
+            with contextlib.suppress(OSError):
+                self._tmp.unlink()
 
     def __enter__(self) -> Recording:
         return self
