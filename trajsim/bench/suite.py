@@ -98,7 +98,7 @@ def _run_recorded(
     A recording that fails costs the recording only (`GuardedRecording`): no file, and the
     entry's `recording_error` says why (the bench then fails on it); else `recording` holds
     the file's path relative to `out`. Each scenario is its own Rerun application
-    (`trajsim/<key>`), so that a viewer showing several keeps each one's layout.
+    (`trajsim-<key>`), so that a viewer showing several keeps each one's layout.
     """
     from trajsim.pipeline.run import run_scenario
     from trajsim.pipeline.validate import load_scenario_robot
@@ -117,7 +117,7 @@ def _run_recorded(
         live = rr.GrpcSink(live_url)
     with GuardedRecording.open(
         out / relative if file else None, scenario_name=scenario.name, robot=robot,
-        scenario_text=scenario.text, labels=labels, live=live, application_id=f"trajsim/{key}",
+        scenario_text=scenario.text, labels=labels, live=live, application_id=_application_id(key),
     ) as recording:  # fmt: skip
         _, result = run_scenario(scenario, on_result=lambda _, r: recording.add(r), robot=robot)
         if result.planners:
@@ -132,6 +132,11 @@ def _run_recorded(
     drawn = sum(1 for r in result.planners.values() if r.log is not None and r.log.steps > 0)
     screens = _viewer_screens(out, key, recording.recording.tabs, drawn)
     return robot, result, {"recording": relative, **screens}
+
+
+def _application_id(key: str) -> str:
+    """`trajsim-<key>` in the characters Rerun takes in an application id (letters, digits, `-_`)."""
+    return "trajsim-" + "".join(c if c.isascii() and (c.isalnum() or c in "-_") else "_" for c in key)
 
 
 def _viewer_screens(out: Path, key: str, tabs: list, planners: int) -> dict[str, Any]:

@@ -226,7 +226,7 @@ def serve_for_workers(title: str, grpc_port: int | None = None, web_port: int | 
 
     grpc_port = grpc_port or pick_port(DEFAULT_GRPC_PORT)
     web_port = web_port or pick_port(DEFAULT_WEB_PORT)
-    holder = rr.RecordingStream("trajsim bench", recording_id=uuid.uuid4())
+    holder = rr.RecordingStream("trajsim-bench", recording_id=uuid.uuid4())
     url = holder.serve_grpc(grpc_port=grpc_port)
     holder.send_recording_name(title)
     live = Live("serve", url, _start_web_viewer(url, web_port), _holder=holder)

@@ -175,11 +175,11 @@ class Recording:
             collisions (each added label is checked again).
         pose_rate_hz: rate of the 3D body poses (the viewer needs no more than
             its frame rate); time series keep every logged sample.
-        live: a Rerun sink that gets the same stream (`recording.live.Live.sink`: a
-            `GrpcSink` to a viewer, or a `GrpcServerSink` this process hosts). Each `add`
-            then also sends the layout of the planners so far, so that the viewer shows
-            them laid out as they arrive (a file without `live` holds the final layout only).
-            `close` completes the file and leaves a hosted server serving until `stop`.
+        live: a Rerun sink that gets the same stream as the file (`recording.live.Live.sink`:
+            a `GrpcSink` to a viewer, or a `GrpcServerSink` this process hosts): each planner
+            as it is added, the layout with `close` (a layout per planner would cost ~0.3 s
+            and ~1.7 MB each with quickstart's). `close` completes the file and leaves a
+            hosted server serving until `stop`.
         application_id: Rerun's application id; the viewer keeps one layout per id, so
             recordings shown side by side in one viewer (`trajsim bench`) need their own.
 
@@ -279,9 +279,6 @@ class Recording:
             if self._span is not None:
                 first, last = min(self._span[0], first), max(self._span[1], last)
             self._span = (first, last)
-        if self._live is not None:  # a viewer watching: lay out what has arrived
-            rec.send_blueprint(build_blueprint(self._robot, self._results, self._logged),
-                               make_active=True, make_default=True)  # fmt: skip
 
     def close(self, table_markdown: str = "") -> Path | None:
         """Add the limits, the metrics table and the layout, complete the file, and move it to `path`."""
