@@ -126,19 +126,20 @@ def test_run_connect_streams_what_the_file_holds(tmp_path: Path, capsys) -> None
 
 def test_a_live_sink_leaves_the_file_as_it_is_without_one(tmp_path: Path) -> None:
     """The same results recorded with and without a viewer attached give files of the same content."""
+    import rerun as rr
+
     from trajsim.pipeline.run import run_scenario
     from trajsim.recording.record import Recording, write_recording
     from trajsim.scenario.parse import load_scenario
 
-    import rerun as rr
-
     loaded = load_scenario(scenario(tmp_path))
     robot, result = run_scenario(loaded)
     named = {"scenario_name": loaded.name, "robot": robot, "scenario_text": loaded.text}
-    write_recording(tmp_path / "plain.rrd", results=list(result.planners.values()), table_markdown="t", **named)
+    planners = list(result.planners.values())
+    write_recording(tmp_path / "plain.rrd", results=planners, table_markdown="t", **named)
     with saving_server(tmp_path / "got.rrd") as url:
         recording = Recording(tmp_path / "live.rrd", live=rr.GrpcSink(url), **named)
-        for planner in result.planners.values():
+        for planner in planners:
             recording.add(planner)
         recording.close("t")
         assert_received(tmp_path / "got.rrd", tmp_path / "live.rrd")
@@ -152,10 +153,12 @@ def test_connect_takes_a_port_as_rerun_does(tmp_path: Path) -> None:
     with saving_server(got, port):
         assert main(["run", str(scenario(tmp_path)), "--planner", "quintic", "--connect", str(port)]) == 0
         deadline = monotonic() + 20.0
-        while not (got.exists() and "/quintic/joints/position/actual" in set().union(*_recordings(got).values())):
+        entity = "/quintic/joints/position/actual"
+        while not (got.exists() and entity in set().union(*_recordings(got).values())):
             assert monotonic() < deadline, "the viewer did not receive the planner"
             sleep(0.2)
-    assert not list(tmp_path.glob("*.rrd.*.tmp")) and sorted(p.name for p in tmp_path.glob("*.rrd")) == ["got.rrd"]
+    assert not list(tmp_path.glob("*.rrd.*.tmp"))  # no file without --rrd
+    assert sorted(p.name for p in tmp_path.glob("*.rrd")) == ["got.rrd"]
 
 
 def test_run_serve_serves_the_web_viewer_and_the_run_until_interrupted(tmp_path: Path) -> None:
@@ -199,7 +202,7 @@ def test_bench_streams_each_scenario_from_its_worker_as_its_own_recording(tmp_pa
         deadline = monotonic() + 20.0
         while not (got.exists() and len(_recordings(got)) == 2
                    and all(len(e) > 20 for e in _recordings(got).values())):  # fmt: skip
-            assert monotonic() < deadline, f"the viewer holds {_recordings(got) if got.exists() else 'nothing'}"
+            assert monotonic() < deadline, f"received {_recordings(got) if got.exists() else 'nothing'}"
             sleep(0.2)
     received = _recordings(got)
     assert set(received) == {"trajsim-alpha", "trajsim-beta"}
@@ -242,12 +245,14 @@ def test_spawn_starts_the_bundled_viewer_and_streams_to_it(tmp_path: Path, monke
         (["--spawn"], "no display to open the native viewer on"),
     ],
 )
-def test_bad_live_flags_are_one_line_and_exit_2(tmp_path: Path, capsys, monkeypatch, verb, flags, said) -> None:
+def test_bad_live_flags_are_one_line_and_exit_2(tmp_path: Path, capsys, monkeypatch, verb, flags, said):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     flags = [str(free_port()) if f == "NOBODY" else f for f in flags]
     path = scenario(tmp_path)
-    extra = ["--out", str(tmp_path / "out"), "--no-figures"] if verb == "bench" else ["--rrd", str(tmp_path / "x.rrd")]
+    extra = ["--rrd", str(tmp_path / "x.rrd")]
+    if verb == "bench":
+        extra = ["--out", str(tmp_path / "out"), "--no-figures"]
     assert main([verb, str(path), *extra, *flags]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and said in err, err
@@ -266,7 +271,7 @@ def test_grpc_url_expands_a_port_and_keeps_a_url(text: str, url: str) -> None:
     assert live.grpc_url(text) == url
 
 
-@pytest.mark.parametrize("text", ["0", "rerun+http://127.0.0.1:9876", "grpc://127.0.0.1:9876/proxy", "scenarios/"])
+@pytest.mark.parametrize("text", ["0", "rerun+http://127.0.0.1:9876", "grpc://127.0.0.1:9876/proxy", "scen/"])
 def test_grpc_url_refuses_what_rerun_would(text: str) -> None:
-    with pytest.raises(ValueError, match="port must be|not a Rerun gRPC URL"):
+    with pytest.raises(ValueError, match=r"port must be|not a Rerun gRPC URL"):
         live.grpc_url(text)
