@@ -26,23 +26,56 @@ def _plt():
     return plt
 
 
-def metric_bars(path: Path, result: ScenarioResult) -> None:
-    """Bars per planner of tracking RMS, peak reference jerk, residual vibration and violated samples."""
-    plt = _plt()
-    labels = list(result.planners)
+def is_cartesian(result: ScenarioResult) -> bool:
+    """Whether the scenario's measured planners track pose references (their metrics hold the
+    end-effector errors): their joint references come from the IK, so joint tracking says little."""
+    measured = [r.metrics for r in result.planners.values() if r.metrics is not None]
+    return bool(measured) and all(m.ee_position_rms_m is not None for m in measured)
+
+
+def bar_panels(result: ScenarioResult) -> list[tuple[str, list[float]]]:
+    """(title, one value per planner, NaN where not measured) of each panel of `metric_bars`.
+
+    The tracking error is the joint tracking RMS, or for a Cartesian scenario the end-effector
+    position and orientation RMS: there the joint reference is the IK's, which the joint
+    tracking RMS measures against (1e-15 rad by construction), not the pose the task asked for.
+    """
+    tracking: tuple = (("tracking RMS (rad)", lambda m: m.tracking_rms_rad),)
+    if is_cartesian(result):
+        tracking = (
+            ("end-effector position error RMS (m)", lambda m: m.ee_position_rms_m),
+            ("end-effector orientation error RMS (rad)", lambda m: m.ee_orientation_rms_rad),
+        )
     panels = (
-        ("tracking RMS (rad)", lambda m: m.tracking_rms_rad),
+        *tracking,
         ("peak jerk of reference (rad/s³)", lambda m: m.peak_jerk_ref_rad_s3),
         ("residual vibration (rad, peak to peak)", lambda m: m.residual_vibration_rad),
         ("samples over a limit (sim)",
          lambda m: sum(v.samples for v in vars(m.violations.simulation).values() if v is not None)),
     )  # fmt: skip
+    out = []
+    for title, get in panels:
+        values = [get(r.metrics) if r.metrics else None for r in result.planners.values()]
+        out.append((title, [np.nan if v is None else float(v) for v in values]))
+    return out
+
+
+def metric_bars(path: Path, result: ScenarioResult) -> None:
+    """Bars per planner of the tracking error, peak reference jerk, residual vibration and violated
+    samples (`bar_panels`)."""
+    plt = _plt()
+    labels = list(result.planners)
+    panels = bar_panels(result)
     fig, axes = plt.subplots(1, len(panels), figsize=(4 * len(panels), 3.2), constrained_layout=True)
-    for ax, (title, get) in zip(axes, panels, strict=True):
-        values = [get(r.metrics) if r.metrics else np.nan for r in result.planners.values()]
-        values = [np.nan if v is None else v for v in values]
+    for ax, (title, values) in zip(axes, panels, strict=True):
         ax.bar(labels, values, color="tab:blue")
         ax.set_title(title, fontsize=9)
+        finite = np.asarray(values, float)[np.isfinite(np.asarray(values, float))]
+        if finite.size == 0 or not finite.any():  # an empty axis would read as a failed plot
+            said = "not measured" if finite.size == 0 else "0 for every planner"
+            ax.text(0.5, 0.5, said, transform=ax.transAxes, ha="center", va="center", fontsize=9,
+                    color="tab:gray")  # fmt: skip
+            ax.set_yticks([])
         ax.tick_params(axis="x", labelrotation=45, labelsize=8)
         if np.nanmax(np.abs(np.asarray(values, float)), initial=0) > 0 and "jerk" in title:
             ax.set_yscale("log")
@@ -72,6 +105,35 @@ def reference_vs_actual(path: Path, robot: Robot, result: PlannerResult) -> None
         ax.tick_params(labelsize=7)
     axes.flat[0].legend(fontsize=7)
     fig.suptitle(f"{result.label}: joint position (rad) over time (s)", fontsize=9)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def ee_error_series(result: PlannerResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t in s, |p_ref - p| in m, rotation angle from reference to simulation in rad) per logged
+    sample of a planner with a pose reference."""
+    from trajsim.rotations import angle_between
+
+    log, pose = result.log, result.pose_reference
+    n = min(log.steps, len(pose.position))
+    position_m = np.linalg.norm(pose.position[:n] - log.ee_pos[:n], axis=1)
+    return log.t[:n], position_m, angle_between(pose.quaternion[:n], log.ee_quat[:n])
+
+
+def ee_errors_over_time(path: Path, result: PlannerResult) -> None:
+    """A pose-tracking planner's end-effector position error (m) and orientation error (rad) over time."""
+    plt = _plt()
+    t, position_m, orientation_rad = ee_error_series(result)
+    fig, axes = plt.subplots(2, 1, figsize=(6.4, 4.0), sharex=True, constrained_layout=True)
+    for ax, values, name in ((axes[0], position_m, "position error (m)"),
+                             (axes[1], orientation_rad, "orientation error (rad)")):  # fmt: skip
+        ax.plot(t, values, color="tab:red")
+        ax.set_ylabel(name, fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3))
+        ax.grid(alpha=0.3)
+    axes[1].set_xlabel("time (s)", fontsize=8)
+    fig.suptitle(f"{result.label}: end-effector error, |p_ref - p| and rotation angle", fontsize=9)
     fig.savefig(path, dpi=80)
     plt.close(fig)
 
@@ -124,6 +186,9 @@ def scenario_figures(out: Path, stem: str, robot: Robot, result: ScenarioResult)
         safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in label)
         reference_vs_actual(folder / f"{safe}_joints.png", robot, r)
         written.append(f"{stem}/{safe}_joints.png")
+        if r.pose_reference is not None:
+            ee_errors_over_time(folder / f"{safe}_ee_error.png", r)
+            written.append(f"{stem}/{safe}_ee_error.png")
         if frame_strip(folder / f"{safe}_frames.png", robot, r):
             written.append(f"{stem}/{safe}_frames.png")
     return written
