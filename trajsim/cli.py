@@ -57,7 +57,8 @@ def _open_live(verb: str, args: argparse.Namespace, mode: str | None, **kwargs):
         live = open_live(mode, args.connect or None, **kwargs)
     except ValueError as exc:
         raise ScenarioError(f"trajsim {verb}", f"--{mode}", str(exc)) from None
-    print(live.announce(), file=sys.stderr, flush=True)
+    if live.serving or not getattr(args, "quiet", False):  # --serve's address is needed even then
+        print(live.announce(), file=sys.stderr, flush=True)
     return live
 
 

@@ -217,11 +217,14 @@ def test_spawn_starts_the_bundled_viewer_and_streams_to_it(tmp_path: Path, monke
     got, port, asked = tmp_path / "got.rrd", free_port(), []
     stack = contextlib.ExitStack()
 
-    def fake_spawn(*, port: int, connect: bool, executable_path: str) -> None:
-        asked.append((port, connect, executable_path))
-        stack.enter_context(saving_server(got, port))
-
     import rerun as rr
+    from rerun.sinks import is_recording_enabled
+
+    def fake_spawn(*, port: int, connect: bool, executable_path: str, recording) -> None:
+        # rr.spawn ignores the call ("Rerun is disabled") unless the recording is enabled
+        if is_recording_enabled(recording):
+            asked.append((port, connect, executable_path))
+            stack.enter_context(saving_server(got, port))
 
     monkeypatch.setenv("DISPLAY", ":0")
     monkeypatch.setattr(live, "DEFAULT_GRPC_PORT", port)

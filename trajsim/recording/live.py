@@ -188,17 +188,24 @@ def spawn() -> Live:
     if not has_display():
         raise ValueError("no display to open the native viewer on (DISPLAY and WAYLAND_DISPLAY are unset); "
                          "use --serve to look at the run in a browser, or --connect URL")  # fmt: skip
+    url = f"rerun+http://127.0.0.1:{DEFAULT_GRPC_PORT}/proxy"
     start_viewer(DEFAULT_GRPC_PORT)
-    return Live("spawn", f"rerun+http://127.0.0.1:{DEFAULT_GRPC_PORT}/proxy")
+    if not listening(url):
+        raise ValueError(f"the Rerun viewer did not start listening at {url}")
+    return Live("spawn", url)
 
 
 def start_viewer(port: int) -> None:
-    """`rr.spawn` the viewer that ships with this rerun-sdk (its version reads our files) on `port`."""
+    """`rr.spawn` the viewer that ships with this rerun-sdk (its version reads our files) on `port`;
+    it returns once the viewer listens (or gives up after a few seconds)."""
     import rerun as rr
 
     from trajsim.recording.viewer import rerun_cli
 
-    rr.spawn(port=port, connect=False, executable_path=str(rerun_cli()))
+    # `rr.spawn` does nothing ("Rerun is disabled") unless the recording it is given, by
+    # default the global one, is enabled: a fresh stream is, and nothing is logged to it.
+    probe = rr.RecordingStream("trajsim", recording_id=uuid.uuid4())
+    rr.spawn(port=port, connect=False, executable_path=str(rerun_cli()), recording=probe)
 
 
 def _start_web_viewer(grpc: str, web_port: int) -> str:
