@@ -103,7 +103,15 @@ def assert_received(got: Path, expected: Path, timeout_s: float = 20.0) -> None:
 
 
 def _recordings(path: Path) -> dict[str, set[str]]:
-    """Entity paths of each data recording in `path`, by application id."""
+    """Entity paths of each data recording in `path`, by application id; empty while there is no
+    file, or while its last message is half written."""
+    try:
+        return _read_recordings(path)
+    except (FileNotFoundError, RuntimeError):
+        return {}
+
+
+def _read_recordings(path: Path) -> dict[str, set[str]]:
     reader = RrdReader(path)
     out: dict[str, set[str]] = {}
     for store in reader.recordings():
@@ -154,7 +162,7 @@ def test_connect_takes_a_port_as_rerun_does(tmp_path: Path) -> None:
         assert main(["run", str(scenario(tmp_path)), "--planner", "quintic", "--connect", str(port)]) == 0
         deadline = monotonic() + 20.0
         entity = "/quintic/joints/position/actual"
-        while not (got.exists() and entity in set().union(*_recordings(got).values())):
+        while entity not in set().union(*_recordings(got).values()):
             assert monotonic() < deadline, "the viewer did not receive the planner"
             sleep(0.2)
     assert not list(tmp_path.glob("*.rrd.*.tmp"))  # no file without --rrd
@@ -187,27 +195,41 @@ def test_run_serve_serves_the_web_viewer_and_the_run_until_interrupted(tmp_path:
             process.wait()
 
 
-def test_bench_streams_each_scenario_from_its_worker_as_its_own_recording(tmp_path: Path, capsys) -> None:
-    """`bench --connect` without `--rrd`: one recording per scenario in the one viewer, each its
-    own application (the viewer keeps a layout per application), no file written."""
+def test_bench_streams_each_scenario_from_its_worker_as_its_own_recording(tmp_path: Path, capsys,
+                                                                          monkeypatch) -> None:
+    """`bench --serve` without `--rrd`: the bench's process hosts the viewer; every worker streams
+    its scenario to it, one recording per scenario, each its own application (the viewer keeps a
+    layout per application), next to a "trajsim bench" recording showing the summary; no file is
+    written. A viewer connecting while the bench waits for Ctrl-C gets all of it."""
     suite = tmp_path / "suite"
     suite.mkdir()
     scenario(suite, "alpha", 0.3)
     scenario(suite, "beta", 0.4)
-    got = tmp_path / "got.rrd"
-    with saving_server(got) as url:
-        code = main(["bench", str(suite), "--out", str(tmp_path / "out"), "--no-figures", "--jobs", "2",
-                     "--connect", url])  # fmt: skip
-        assert code == 0, capsys.readouterr().err
-        deadline = monotonic() + 20.0
-        while not (got.exists() and len(_recordings(got)) == 2
-                   and all(len(e) > 20 for e in _recordings(got).values())):  # fmt: skip
-            assert monotonic() < deadline, f"received {_recordings(got) if got.exists() else 'nothing'}"
-            sleep(0.2)
-    received = _recordings(got)
-    assert set(received) == {"trajsim-alpha", "trajsim-beta"}
-    for entities in received.values():
-        assert {f"/{label}/joints/position/actual" for label in PLANNERS} <= entities
+    got, received = tmp_path / "got.rrd", {}
+
+    def connect_while_serving(self: live.Live, what: str = "run") -> None:  # in place of waiting for Ctrl-C
+        assert what == "bench" and self.serving
+        with saving_server(got, upstream=self.url):
+            deadline = monotonic() + 20.0
+            while True:
+                now = _recordings(got)
+                scenarios = [e for app, e in now.items() if app != "trajsim-bench"]
+                if len(now) == 3 and all(len(e) > 20 for e in scenarios):
+                    break
+                assert monotonic() < deadline, f"received {now}"
+                sleep(0.2)
+        received.update(_recordings(got))
+
+    monkeypatch.setattr(live.Live, "wait", connect_while_serving)
+    code = main(["bench", str(suite), "--out", str(tmp_path / "out"), "--no-figures", "--jobs", "2",
+                 "--serve"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "serving the web viewer: open http://127.0.0.1:" in err.splitlines()[0]
+    assert set(received) == {"trajsim-alpha", "trajsim-beta", "trajsim-bench"}
+    for app in ("trajsim-alpha", "trajsim-beta"):
+        assert {f"/{label}/joints/position/actual" for label in PLANNERS} <= received[app]
+    assert "/summary" in received["trajsim-bench"]
     assert not list((tmp_path / "out").rglob("*.rrd"))
 
 

@@ -298,7 +298,7 @@ def _open_live(mode: str | None, url: str | None, out: Path):
         viewer = open_live(mode, url, workers=True, title=f"trajsim bench {out}")
     except ValueError as exc:
         raise ScenarioError("trajsim bench", f"--{mode}", str(exc)) from None
-    print(viewer.announce(), file=sys.stderr, flush=True)
+    print(viewer.announce("bench"), file=sys.stderr, flush=True)
     return viewer
 
 

@@ -131,11 +131,11 @@ class Live:
             return rr.GrpcServerSink("0.0.0.0", urlsplit(self.url).port)
         return rr.GrpcSink(self.url)
 
-    def announce(self) -> str:
-        """The line that says where to look, printed before the run."""
+    def announce(self, what: str = "run") -> str:
+        """The line that says where to look, printed before the `what` ("run", "bench")."""
         if self.serving:
             return (f"serving the web viewer: open {self.web_url} (from another machine, this host's name "
-                    "for 127.0.0.1); each planner appears as it finishes, and after the run this process "
+                    f"for 127.0.0.1); each planner appears as it finishes, and after the {what} this process "
                     "keeps serving until Ctrl-C")  # fmt: skip
         return f"streaming to the Rerun viewer at {self.url}; each planner appears as it finishes"
 
