@@ -3,6 +3,8 @@
 `Recording` takes each planner's result as soon as it is measured, so Rerun's
 encoder thread compresses one planner's series while the next one simulates
 (`trajsim run` streams this way); `write_recording` records finished results.
+With a `live` sink the same stream also goes to a Rerun viewer as it is made
+(`trajsim.recording.live`: `--connect`, `--serve`, `--spawn`).
 
 Everything time-varying is on the `sim_time` timeline (simulated seconds) and is
 sent with `send_columns`, one call per entity; geometry and styles are static.
