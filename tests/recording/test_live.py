@@ -129,7 +129,7 @@ def test_run_connect_streams_what_the_file_holds(tmp_path: Path, capsys) -> None
         assert_received(got, tmp_path / "live.rrd")
     (entities,) = _recordings(got).values()
     for label in PLANNERS:
-        assert {f"/{label}/joints/position/actual", f"/{label}/ee/position/actual"} <= entities
+        assert {f"/{label}/joints/position/joint1", f"/{label}/ee/position/actual"} <= entities
 
 
 def test_a_live_sink_leaves_the_file_as_it_is_without_one(tmp_path: Path) -> None:
@@ -161,7 +161,7 @@ def test_connect_takes_a_port_as_rerun_does(tmp_path: Path) -> None:
     with saving_server(got, port):
         assert main(["run", str(scenario(tmp_path)), "--planner", "quintic", "--connect", str(port)]) == 0
         deadline = monotonic() + 20.0
-        entity = "/quintic/joints/position/actual"
+        entity = "/quintic/joints/position/joint1"
         while entity not in set().union(*_recordings(got).values()):
             assert monotonic() < deadline, "the viewer did not receive the planner"
             sleep(0.2)
@@ -228,7 +228,7 @@ def test_bench_streams_each_scenario_from_its_worker_as_its_own_recording(tmp_pa
     assert "serving the web viewer: open http://127.0.0.1:" in err.splitlines()[0]
     assert set(received) == {"trajsim-alpha", "trajsim-beta", "trajsim-bench"}
     for app in ("trajsim-alpha", "trajsim-beta"):
-        assert {f"/{label}/joints/position/actual" for label in PLANNERS} <= received[app]
+        assert {f"/{label}/joints/position/joint1" for label in PLANNERS} <= received[app]
     assert "/summary" in received["trajsim-bench"]
     assert not list((tmp_path / "out").rglob("*.rrd"))
 
