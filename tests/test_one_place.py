@@ -7,8 +7,10 @@ behaviour tests show the parser's one line and the value object's own error are 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import trajsim
@@ -207,3 +209,61 @@ def test_the_parser_no_longer_writes_the_tasks_checks():
     text = (PACKAGE / "scenario" / "parse.py").read_text(encoding="utf-8")
     words = ("zero quaternion", "strictly increasing", "must start at 0", "entries for", "2 waypoints")
     assert not [w for w in words if w in text]
+
+
+HOME_TASK = """
+[robot]
+model = "planar2"
+home = [0.0, {q1!r}]
+
+[task]
+waypoints = [[0.0, {q1!r}], [0.3, 0.2]]
+times = [0.0, 0.5]
+
+[[planners]]
+kind = "quintic"
+"""
+
+
+def _planar2_sidecar(tmp_path: Path, home: str) -> Path:
+    """A copy of planar2's folder whose sidecar gives `home`."""
+    import shutil
+
+    from trajsim.robot_spec import ROBOTS_DIR
+
+    folder = tmp_path / "arm"
+    shutil.copytree(ROBOTS_DIR / "planar2", folder)
+    sidecar = folder / "robot.toml"
+    sidecar.write_text(sidecar.read_text().replace("home = [0.0, 0.0]", f"home = {home}", 1))
+    return folder
+
+
+def test_a_home_on_its_limit_is_accepted_everywhere_and_one_beyond_refused_alike(tmp_path, capsys):
+    """One rule (`limits.check_within`, closed range) for the sidecar's home, `load_robot(home=)`
+    and a scenario's `robot.home`, on the run path too (the model loaded with that home)."""
+    import math
+
+    from trajsim.pipeline.validate import load_scenario_robot
+    from trajsim.robot_spec import find_robot
+    from trajsim.scenario.parse import load_scenario
+    from trajsim.sim.robot import load_robot
+
+    upper = math.pi  # planar2's position_upper
+    assert find_robot(str(_planar2_sidecar(tmp_path / "on", f"[0.0, {upper!r}]"))).home[1] == upper
+    assert load_robot("planar2", home=[0.0, upper]).home[1] == upper
+    on = tmp_path / "on.toml"
+    on.write_text(HOME_TASK.format(q1=upper))
+    assert main(["validate", str(on)]) == 0
+    assert load_scenario_robot(load_scenario(on)).home[1] == upper  # what `run` loads
+
+    beyond = float(np.nextafter(upper, 4.0))
+    words = f"joint 1 = {beyond!r} is outside its limits [{-upper!r}, {upper!r}]"
+    with pytest.raises(ValueError, match=re.escape(words)):
+        find_robot(str(_planar2_sidecar(tmp_path / "off", f"[0.0, {beyond!r}]")))
+    with pytest.raises(ValueError, match=re.escape(words)):
+        load_robot("planar2", home=[0.0, beyond])
+    off = tmp_path / "off.toml"
+    off.write_text(HOME_TASK.format(q1=beyond))
+    capsys.readouterr()
+    assert main(["validate", str(off)]) == 2
+    assert capsys.readouterr().err.strip() == f"trajsim: error: {off}: robot.home: {words}"

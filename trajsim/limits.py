@@ -87,6 +87,23 @@ class JointLimits:
         return replace(self, **{k: _vector(k, v, self.dof) for k, v in overrides.items()})
 
     def contains(self, q: np.ndarray) -> np.ndarray:
-        """Whether each joint of configuration `q` lies within the position range."""
+        """Whether each joint of configuration `q` lies within the position range (`check_within`)."""
         q = np.asarray(q, dtype=float)
         return (q >= self.position_lower) & (q <= self.position_upper)
+
+
+def check_within(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+    """Raise ValueError naming the first joint of configuration `q` outside [lower, upper].
+
+    The one rule for every configuration a user gives: a robot's `home` (its sidecar, a
+    scenario's `robot.home`, `load_robot(home=)`), a joint task's waypoints and a goal change's
+    goal. The range is closed, a bound itself allowed, because a joint task's home is its
+    first waypoint, which may lie on a bound, and the metrics count a position violation only
+    beyond a bound (`trajsim.metrics.violations`): a home strictly inside would refuse a start
+    the waypoints and the measurement both accept.
+    """
+    q = np.asarray(q, dtype=float)
+    bad = np.flatnonzero(~((q >= lower) & (q <= upper)))  # NaN is outside too
+    if bad.size:
+        j = int(bad[0])
+        raise ValueError(f"joint {j} = {q[j]} is outside its limits [{lower[j]}, {upper[j]}]")

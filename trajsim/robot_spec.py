@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trajsim.limits import KINDS, JointLimits
+from trajsim.limits import KINDS, JointLimits, check_within
 from trajsim.plant_config import check_plant_table
 
 ROBOTS_DIR = Path(str(resources.files("trajsim") / "robots"))
@@ -99,7 +99,7 @@ def find_robot(name_or_path: str, base_dir: Path | None = None) -> RobotSpec:
 
     Raises:
         ValueError: unknown name (lists the known ones), missing file, malformed sidecar, or a
-            home configuration that is not strictly inside the position limits.
+            home configuration outside the position limits.
     """
     if not isinstance(name_or_path, str) or not name_or_path.strip():
         raise ValueError(f"`name_or_path` must be a robot name or a path, got {name_or_path!r}")
@@ -211,17 +211,15 @@ def _read_sidecar(sidecar: Path, mjcf: Path | None, default_name: str) -> RobotS
 
 
 def check_home(home: np.ndarray, limits: JointLimits, where: str) -> None:
-    """Raise ValueError unless `home` lies strictly inside the position limits."""
+    """Raise ValueError unless `home` is `limits.dof` finite numbers within the position
+    limits, bounds included (the rule and why: `trajsim.limits.check_within`)."""
     home = np.asarray(home, dtype=float)
     if home.shape != (limits.dof,) or not np.all(np.isfinite(home)):
         raise ValueError(f"{where}: must be {limits.dof} finite numbers, got {home.tolist()}")
-    outside = np.flatnonzero((home <= limits.position_lower) | (home >= limits.position_upper))
-    if outside.size:
-        j = int(outside[0])
-        raise ValueError(
-            f"{where}: joint {j} = {home[j]} is not strictly inside "
-            f"[{limits.position_lower[j]}, {limits.position_upper[j]}]"
-        )
+    try:
+        check_within(home, limits.position_lower, limits.position_upper)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
 
 
 def _resolve_mjcf(sidecar: Path, value: object, bad: Callable[[str, str], ValueError]) -> Path:

@@ -19,7 +19,7 @@ from trajsim.controller_config import ControllerConfig
 from trajsim.errors import PlannerError, ScenarioError
 from trajsim.ik.bounds import BOUND_KINDS as IK_BOUNDS
 from trajsim.ik.config import IKConfig
-from trajsim.limits import KINDS
+from trajsim.limits import KINDS, check_within
 from trajsim.metrics.compute import METRIC_KEYS, VIOLATION_FIELDS
 from trajsim.metrics.vibration import DEFAULT_SETTLE_TOLERANCE_RAD
 from trajsim.planners import registry
@@ -484,12 +484,11 @@ def check_against_robot(scenario: Scenario, dof: int, lower: np.ndarray, upper: 
 
 
 def _outside(path: str, field_name: str, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
-    """Refuse a configuration with a joint outside its limits, naming the first such joint."""
-    bad = np.flatnonzero((q < lower) | (q > upper))
-    if bad.size:
-        j = int(bad[0])
-        message = f"joint {j} = {q[j]} is outside its limits [{lower[j]}, {upper[j]}]"
-        raise ScenarioError(path, field_name, message)
+    """Refuse a configuration with a joint outside its limits (`check_within`: bounds allowed)."""
+    try:
+        check_within(q, lower, upper)
+    except ValueError as exc:
+        raise ScenarioError(path, field_name, str(exc)) from None
 
 
 def _check_home(path: str, home: np.ndarray | None, dof: int, lower: np.ndarray, upper: np.ndarray) -> None:

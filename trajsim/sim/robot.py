@@ -82,8 +82,8 @@ def load_robot(
         name_or_path: as for `trajsim.robot_spec.find_robot`, or the `RobotSpec` it gave
             (so that a caller that has read the robot file does not read it again).
         base_dir: folder that relative paths resolve against.
-        home: a configuration (rad) that replaces the sidecar's; must lie strictly inside
-            the position limits.
+        home: a configuration (rad) that replaces the sidecar's; must lie within the
+            position limits, bounds included (`trajsim.limits.check_within`).
 
     Raises:
         ValueError: the robot cannot be found or read, MuJoCo cannot compile it, or the model
