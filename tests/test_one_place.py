@@ -98,11 +98,7 @@ def test_only_validate_plans_a_scenario_and_loads_its_robot():
         if isinstance(node, ast.FunctionDef) and node.name in ("load_scenario_robot", "validate")
     ]
     assert sorted(defined) == ["pipeline/validate.py", "pipeline/validate.py"]
-    callers = {
-        str(path)
-        for path, tree in _trees()
-        for _ in _enclosing_functions(tree, calls("validate"))
-    }
+    callers = {str(path) for path, tree in _trees() for _ in _enclosing_functions(tree, calls("validate"))}
     assert {"cli.py", "bench/suite.py", "sweep/trials.py", "pipeline/run.py"} <= callers
 
 
@@ -267,3 +263,41 @@ def test_a_home_on_its_limit_is_accepted_everywhere_and_one_beyond_refused_alike
     capsys.readouterr()
     assert main(["validate", str(off)]) == 2
     assert capsys.readouterr().err.strip() == f"trajsim: error: {off}: robot.home: {words}"
+
+
+def test_goal_change_is_named_and_handled_in_one_module():
+    """The `goal_change` kind is spelled once (`scenario/goal_change.py`, checked there with the
+    robot and picked for a planner's run there); the parser, the run and `plan` import it."""
+    spelled = [
+        f"{path}:{node.lineno}"
+        for path, tree in _trees()
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Constant) and node.value == "goal_change"
+    ]
+    assert [s.split(":")[0] for s in spelled] == ["scenario/goal_change.py"], spelled
+
+
+def test_planner_options_are_checked_by_one_function(tmp_path, capsys):
+    """`registry.check_options` is the one check of option kinds: a scenario and `trajsim.plan`
+    refuse `duration = true` (TOML's true is the int 1: it ran as 1 s) in the same words."""
+    import trajsim as api
+    from trajsim.errors import PlannerError
+
+    readers = {
+        f"{path}:{fn}"
+        for path, tree in _trees()
+        for fn in _enclosing_functions(
+            tree,
+            lambda n: isinstance(n, ast.Attribute) and n.attr == "default" and "parameters" in ast.unparse(n),
+        )
+    }
+    assert readers == {"planners/registry.py:check_options"}
+    with pytest.raises(
+        PlannerError, match=r"^planner kind 'quintic': `duration` must be a number, got True$"
+    ):
+        api.plan("quintic", [0.0, 1.0], duration=True)
+    path = tmp_path / "s.toml"
+    path.write_text(VALID.format(kind="computed_torque", gain="") + "duration = true\n")
+    assert main(["validate", str(path)]) == 2
+    line = capsys.readouterr().err.strip()
+    assert line == f"trajsim: error: {path}: planners[0] (quintic).duration: must be a number, got True"

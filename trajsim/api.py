@@ -98,9 +98,11 @@ def plan(
     for key in options:
         if key in _NOT_OPTIONS:
             raise PlannerError(f"planner kind {kind!r}: option {key!r} is for scenarios: {_NOT_OPTIONS[key]}")
-        if key not in spec.options:
-            accepted = ", ".join(sorted(set(spec.options) - set(_NOT_OPTIONS))) or "none"
-            raise PlannerError(f"planner kind {kind!r} takes no option {key!r}; options: {accepted}")
+    try:
+        registry.check_options(spec, options, hidden=_NOT_OPTIONS)
+    except registry.OptionError as exc:
+        unknown = exc.key not in spec.options  # its message names the kind already
+        raise PlannerError(exc.why if unknown else f"planner kind {kind!r}: `{exc.key}` {exc.why}") from None
     q = np.asarray(waypoints, dtype=float)
     task = JointTask(
         q[:, None] if q.ndim == 1 else q,

@@ -113,6 +113,7 @@ def _check_sample_count(scenario_path: str, duration_s: float, rate_hz: float) -
 def cmd_plan(args: argparse.Namespace) -> int:
     from trajsim.pipeline.plan import sample_reference
     from trajsim.pipeline.validate import validate
+    from trajsim.scenario.goal_change import goal_changes_for
     from trajsim.scenario.parse import load_scenario
     from trajsim.scenario.reference_io import write_reference
 
@@ -127,7 +128,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if scenario.task.space == "cartesian":
         return _plan_cartesian(scenario, label, args.rate, out)
     config = next((p for p in scenario.planners if p.name == label), None)
-    if config is not None and ("torque" in config.retime or config.options.get("torque") is True):
+    if config is not None and ("torque" in config.retime or config.plans_on_dynamics):
         planned, reference = _plan_on_dynamics(scenario, label)  # needs the model loaded
     else:
         planned = validate(scenario, only=[label])[label]
@@ -140,8 +141,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         f"{reference.duration:.4f} s",
         file=sys.stderr,
     )
-    changes = [d for d in scenario.disturbances if d.kind == "goal_change"]
-    if planned.online and any(d.params.get("planner", label) == label for d in changes):
+    if goal_changes_for(scenario, label, planned.online):
         print(
             f"note: {label}'s goal changes act while it runs (trajsim run); this is its reference "
             "without them",

@@ -107,24 +107,6 @@ def _task(scenario: Scenario, demo: Any, site: str | None) -> JointTask | Cartes
     )
 
 
-def _check_option_kinds(scenario: Scenario, where: str, factory: Any, options: dict[str, Any]) -> None:
-    """Refuse true/false for a number or a string, and a number for a flag, judged by the factory's
-    default (a bool default is a flag; None, a number or a string is not).
-
-    TOML booleans are Python ints, so `duration = true` ran as 1 s. Options a factory takes
-    as **kwargs (the DMPs') are left to it.
-    """
-    parameters = inspect.signature(factory).parameters
-    for key, value in options.items():
-        if key not in parameters:  # taken as **kwargs: the factory checks it
-            continue
-        default = parameters[key].default
-        flag = isinstance(default, bool)
-        if flag != isinstance(value, bool):
-            want = "true or false" if flag else "a string" if isinstance(default, str) else "a number"
-            raise ScenarioError(str(scenario.path), f"{where}.{key}", f"must be {want}, got {value!r}")
-
-
 def _check_run_length(scenario: Scenario, where: str, reference: Any) -> None:
     """Refuse a planner whose run (its duration, any delay it may take, the settle) would exceed
     the cap (`check_step_count`): the loader checks `task.times`, but a planner's own `duration` or
@@ -166,9 +148,8 @@ def plan_one(
     """
     spec = registry.get(config.kind)
     limits = resolve_limits(robot_limits, config)
-    options = {k: v for k, v in config.options.items() if k != "demo_from"}
+    options = config.factory_options  # checked by the parser (`registry.check_options`)
     where = f"{config.field} ({config.name})"
-    _check_option_kinds(scenario, where, spec.factory, options)
     if "torque" in config.retime and not np.any(np.isfinite(limits.torque)):
         raise ScenarioError(str(scenario.path), f"{config.field}.retime",
                             "names torque, but neither the robot nor the planner's `limits` limit any torque")
@@ -241,29 +222,7 @@ def plan_all(
 
     for label in wanted:
         visit(label, ())
-    _check_goal_changes(scenario, planned)
     return {label: planned[label] for label in wanted}
-
-
-def _check_goal_changes(scenario: Scenario, planned: dict[str, Planned]) -> None:
-    """A goal_change naming a planner must name an online one: a fixed reference cannot move its goal."""
-    online = [p.name for p in scenario.planners if registry.get(p.kind).online]
-    for d in scenario.disturbances:
-        label = d.params.get("planner") if d.kind == "goal_change" else None
-        if d.kind == "goal_change" and label is None and not online:  # else it would move nothing
-            why = "applies to every online planner (a DMP), and this scenario has none"
-            raise ScenarioError(str(scenario.path), f"disturbances[{d.index}]", why)
-        if label is None:
-            continue  # no planner named: it applies to every online planner
-        field = f"disturbances[{d.index}].planner"
-        if label not in {p.name for p in scenario.planners}:
-            raise ScenarioError(str(scenario.path), field, f"names no planner of this scenario: {label!r}")
-        if label in planned and not planned[label].online:
-            raise ScenarioError(
-                str(scenario.path),
-                field,
-                f"{label!r} is not an online planner (a DMP): its goal cannot change",
-            )
 
 
 def scenario_robot_spec(scenario: Scenario) -> RobotSpec:
@@ -283,7 +242,7 @@ def needs_model(scenario: Scenario) -> bool:
 
 def needs_dynamics(scenario: Scenario) -> bool:
     """Whether a planner plans on the robot's inverse dynamics (toppra with `torque`)."""
-    return any(p.options.get("torque") is True for p in scenario.planners)
+    return any(p.plans_on_dynamics for p in scenario.planners)
 
 
 def scenario_plant(scenario: Scenario, spec: RobotSpec) -> PlantConfig | None:

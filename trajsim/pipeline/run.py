@@ -20,6 +20,8 @@ from trajsim.pipeline.plan import Planned, scenario_plant
 from trajsim.pipeline.retime_at_run import TimeScaledPose, retime_at_run
 from trajsim.pipeline.validate import load_scenario_robot, validate
 from trajsim.results import Event, Metrics, PlannerResult, PoseReference, ScenarioResult, Status
+from trajsim.scenario.goal_change import KIND as GOAL_CHANGE
+from trajsim.scenario.goal_change import goal_changes_for
 from trajsim.scenario.parse import Expectation, Scenario
 from trajsim.sim import Payload, Push, Robot, simulate
 from trajsim.sim.dynamics import reference_dynamics
@@ -61,7 +63,7 @@ class GoalSchedule:
 
 def _disturbance_events(scenario: Scenario, planned: Planned) -> list[Event]:
     """Timeline events of what disturbs this planner's run: pushes (start and end), payloads,
-    and the goal changes it takes (`_goal_changes`: online planners, the one named if any)."""
+    and the goal changes it takes (`goal_changes_for`)."""
     events = []
     for d in scenario.disturbances:
         p = d.params
@@ -72,8 +74,8 @@ def _disturbance_events(scenario: Scenario, planned: Planned) -> list[Event]:
             events.append(Event(end, "disturbance", f"push on {p['body']} ends"))
         elif d.kind == "payload":
             events.append(Event(0.0, "disturbance", f"payload of {p['mass']} kg on {p['body']}"))
-    for start, goal in _goal_changes(scenario, planned):
-        events.append(Event(start, "goal_change", f"goal -> {np.round(goal, 4).tolist()}"))
+    for start, goal in goal_changes_for(scenario, planned.label, planned.online):
+        events.append(Event(start, GOAL_CHANGE, f"goal -> {np.round(goal, 4).tolist()}"))
     return events
 
 
@@ -87,17 +89,6 @@ def _sim_disturbances(scenario: Scenario) -> list[Any]:
         elif d.kind == "payload":
             out.append(Payload(p["body"], p["mass"], p.get("offset", np.zeros(3))))
     return out
-
-
-def _goal_changes(scenario: Scenario, planned: Planned) -> list[tuple[float, np.ndarray]]:
-    """The goal changes meant for this planner: online ones only (sizes were checked with the robot)."""
-    if not planned.online:
-        return []
-    return [
-        (float(d.params["start"]), d.params["goal"])
-        for d in scenario.disturbances
-        if d.kind == "goal_change" and d.params.get("planner", planned.label) == planned.label
-    ]
 
 
 def _measured_reference(reference: Trajectory | None, log) -> Sample:
@@ -160,7 +151,7 @@ def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerRe
             if pose_traj is not None and factor != 1.0:
                 pose_traj = TimeScaledPose(pose_traj, factor)
         delay_s = max_delay_s(reference)  # 0 for all but an online generator that may wait
-        changes = _goal_changes(scenario, planned)
+        changes = goal_changes_for(scenario, planned.label, planned.online)
         if changes:
             reference = GoalSchedule(reference, changes)
         elif isinstance(reference, OnlineGenerator) and not isinstance(reference, Trajectory):

@@ -13,8 +13,9 @@ naming the argument on bad input.
 from __future__ import annotations
 
 import importlib
+import inspect
 import pkgutil
-from collections.abc import Callable
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -44,6 +45,35 @@ class PlannerSpec:
     online: bool = False
     needs_times: bool = False
     requires: str | None = None
+
+
+class OptionError(PlannerError):
+    """A planner option refused by `check_options`: `key` names it, `why` says why."""
+
+    def __init__(self, key: str, why: str) -> None:
+        super().__init__(why)
+        self.key, self.why = key, why
+
+
+def check_options(spec: PlannerSpec, options: Mapping[str, Any], hidden: Collection[str] = ()) -> None:
+    """Refuse an option `spec` does not take, or true/false given for a number or a string and a
+    number for a flag, judged by the factory's default (a bool default is a flag; None, a number or
+    a string is not): the one check of planner options, for scenarios (`scenario.parse`) and
+    `trajsim.plan`. TOML booleans are Python ints, so `duration = true` ran as 1 s. Options a
+    factory takes as **kwargs (the DMPs') are left to it. `hidden`: accepted names not to list.
+    """
+    parameters = inspect.signature(spec.factory).parameters
+    for key, value in options.items():
+        if key not in spec.options:
+            accepted = ", ".join(sorted(set(spec.options) - set(hidden))) or "none"
+            raise OptionError(key, f"planner kind {spec.kind!r} takes no option {key!r}; options: {accepted}")
+        if key not in parameters:  # taken as **kwargs: the factory checks it
+            continue
+        default = parameters[key].default
+        flag = isinstance(default, bool)
+        if flag != isinstance(value, bool):
+            want = "true or false" if flag else "a string" if isinstance(default, str) else "a number"
+            raise OptionError(key, f"must be {want}, got {value!r}")
 
 
 _REGISTRY: dict[str, PlannerSpec] = {}

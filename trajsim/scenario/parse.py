@@ -26,6 +26,8 @@ from trajsim.planners import registry
 from trajsim.plant_config import PlantValueError, check_plant_table
 from trajsim.retime import KINEMATIC
 from trajsim.scenario.fields import TableReader, as_array, built
+from trajsim.scenario.goal_change import KIND as GOAL_CHANGE
+from trajsim.scenario.goal_change import check_goal_changes
 from trajsim.scenario.reference_io import load_demo, load_pose_demo
 from trajsim.scenario.sweep_table import SweepPlan, parse_sweep
 from trajsim.task import CartesianTask, JointTask
@@ -44,7 +46,7 @@ DISTURBANCES: dict[str, dict[str, bool]] = {
     # kind -> {key: required}
     "push": {"body": True, "force": True, "start": True, "duration": True, "torque": False, "ramp": False},
     "payload": {"body": True, "mass": True, "offset": False},
-    "goal_change": {"start": True, "goal": True, "planner": False},
+    GOAL_CHANGE: {"start": True, "goal": True, "planner": False},
 }
 
 MAX_SIM_STEPS = 2_000_000
@@ -98,6 +100,17 @@ class PlannerConfig:
     @property
     def field(self) -> str:
         return f"planners[{self.index}]"
+
+    @property
+    def factory_options(self) -> dict[str, Any]:
+        """What its factory is called with: the options but `demo_from` (planned first, its
+        reference sampled into the task's demonstration)."""
+        return {k: v for k, v in self.options.items() if k != "demo_from"}
+
+    @property
+    def plans_on_dynamics(self) -> bool:
+        """Whether it plans on the robot's inverse dynamics (toppra's `torque = true`)."""
+        return self.options.get("torque") is True
 
 
 @dataclass(frozen=True)
@@ -362,6 +375,10 @@ def _planners(path: Path, value: Any, task: TaskConfig) -> tuple[PlannerConfig, 
             raise r.err("kind", f"{kind!r} needs task.times (or a `duration`)")
         ik = _ik(r.table_of("ik"))
         options = {k: v for k, v in table.items() if k not in PLANNER_COMMON_KEYS}
+        try:
+            registry.check_options(spec, options)  # names are known (`r.only`): their kinds
+        except registry.OptionError as exc:
+            raise ScenarioError(str(path), f"planners[{i}] ({name}).{exc.key}", exc.why) from None
         out.append(PlannerConfig(i, kind, name, limits, retime, ik, options))
     labels = {p.name for p in out}
     for p in out:
@@ -478,7 +495,7 @@ def check_against_robot(scenario: Scenario, dof: int, lower: np.ndarray, upper: 
     path = str(scenario.path)
     _check_home(path, scenario.robot.home, dof, lower, upper)
     _check_lengths(path, scenario, dof)
-    _check_goals(path, scenario, dof, lower, upper)
+    check_goal_changes(scenario, dof, lower, upper)
     if scenario.task.space == "joint":
         _check_joint_task(path, scenario.task, scenario.robot.home, dof, lower, upper)
 
@@ -512,21 +529,6 @@ def _check_lengths(path: str, scenario: Scenario, dof: int) -> None:
                 n = len(value)
                 message = f"needs 1 or {dof} values for this robot, got {n}"
                 raise ScenarioError(path, f"{p.field}.limits.{key}", message)
-
-
-def _check_goals(path: str, scenario: Scenario, dof: int, lower: np.ndarray, upper: np.ndarray) -> None:
-    """Each `goal_change`: a joint task's, with a goal of the robot's length inside its range."""
-    for d in scenario.disturbances:
-        if d.kind != "goal_change":
-            continue
-        if scenario.task.space != "joint":  # else it would apply to no planner, silently
-            why = "a Cartesian task's planners go through the IK before the simulation: none can take it"
-            raise ScenarioError(path, f"disturbances[{d.index}].kind", why)
-        goal = d.params["goal"]
-        if goal.shape != (dof,):
-            message = f"needs {dof} joint values, got {goal.size}"
-            raise ScenarioError(path, f"disturbances[{d.index}].goal", message)
-        _outside(path, f"disturbances[{d.index}].goal", goal, lower, upper)  # else: into the joint stops
 
 
 def _check_joint_task(
