@@ -301,3 +301,13 @@ def test_planner_options_are_checked_by_one_function(tmp_path, capsys):
     assert main(["validate", str(path)]) == 2
     line = capsys.readouterr().err.strip()
     assert line == f"trajsim: error: {path}: planners[0] (quintic).duration: must be a number, got True"
+
+
+def test_sweep_is_parsed_with_the_scenario_and_again_only_from_a_database():
+    """Trials get the parsed `[sweep]` (`SweepSource`); `replay` re-parses the text a results.db stores."""
+
+    def calls(node):
+        return isinstance(node, ast.Call) and ast.unparse(node.func).endswith("parse_sweep")
+
+    places = {f"{path}:{fn}" for path, tree in _trees() for fn in _enclosing_functions(tree, calls)}
+    assert places == {"scenario/parse.py:parse_scenario", "sweep/trials.py:replay"}

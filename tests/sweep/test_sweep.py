@@ -32,7 +32,7 @@ from trajsim.scenario.parse import load_scenario
 from trajsim.scenario.sweep_table import parse_sweep, trial_document
 from trajsim.sweep.db import BASE_COLUMNS, METRIC_COLUMNS, SweepDB, flatten
 from trajsim.sweep.stats import TIMING_COLUMNS, statistics, stats_json
-from trajsim.sweep.trials import run_sweep, run_trial
+from trajsim.sweep.trials import run_sweep, run_trial, sweep_source
 from trajsim.toml_write import dumps
 
 TRIALS = 16
@@ -267,8 +267,9 @@ def test_an_infeasible_planner_fails_alone(tmp_path) -> None:
     plan = parse_sweep(str(scenario), doc["sweep"])
     lower, upper = _limits()
     outcomes = set()
+    source = sweep_source(load_scenario(scenario))
     for k in range(6):
-        rows = {r["planner"]: r for r in run_trial(text, str(scenario), 3, k)}
+        rows = {r["planner"]: r for r in run_trial(source, 3, k)}
         inputs = trial_document(doc, plan, lower, upper, 3, k)[1]
         needed = 4 * np.abs(np.subtract(inputs["goal"], inputs["start"])) / 0.3**2
         feasible = bool(np.all(needed <= 40.0))
@@ -596,7 +597,7 @@ def test_ctrl_c_to_the_main_process_alone_stops_the_workers_and_exits_130(tmp_pa
 
 def crash_on_trial_2(call: tuple) -> list:
     """A sweep task whose worker process dies on trial 2 (as a segfaulting extension would)."""
-    if call[3] == 2:
+    if call[2] == 2:
         os._exit(3)
     return run_trial(*call)
 
@@ -605,9 +606,9 @@ def test_a_crashed_trial_is_recorded_failed_and_the_others_run(tmp_path) -> None
     from trajsim.sweep.trials import _local
 
     scenario = _write(tmp_path)
-    text = scenario.read_text()
     rows: list[list[dict]] = []
-    calls = [(text, str(scenario), 3, k) for k in range(4)]
+    source = sweep_source(load_scenario(scenario))
+    calls = [(source, 3, k) for k in range(4)]
     _local(
         2, calls, [("via_cubic", "via_cubic"), ("via_quintic", "via_quintic")], rows.append, crash_on_trial_2
     )

@@ -12,39 +12,69 @@ import sys
 import time
 import tomllib
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from trajsim import __version__
 from trajsim.bench.pool import run_tasks
 from trajsim.errors import ExitCode, ScenarioError
 from trajsim.report import clean, write_json
 from trajsim.results import Status
-from trajsim.scenario.sweep_table import parse_sweep, trial_document
+from trajsim.scenario.sweep_table import SweepPlan, parse_sweep, trial_document
 from trajsim.sweep.db import SweepDB
 from trajsim.sweep.ray_cluster import ray_connect, ray_trials
 from trajsim.sweep.stats import export_csv, statistics, summary_table
 from trajsim.toml_write import dumps
 
+if TYPE_CHECKING:
+    from trajsim.scenario.parse import Scenario
 
-def run_trial(text: str, path: str, seed: int, trial: int) -> list[dict[str, Any]]:
-    """Run trial `trial` of the scenario `text`; one row per planner, never raises for bad luck.
+
+@dataclass(frozen=True)
+class SweepSource:
+    """What every trial of a sweep starts from, read once in the parent (`sweep_source`) and
+    sent with each trial: the scenario's TOML document and text, its `[sweep]` as parsed with
+    the scenario, and its robot's position range, which the drawn waypoints keep inside."""
+
+    document: dict[str, Any]
+    plan: SweepPlan
+    path: str
+    text: str
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+def sweep_source(scenario: Scenario) -> SweepSource:
+    """The `SweepSource` of a loaded (and validated) scenario."""
+    from trajsim.robot_spec import find_robot
+
+    limits = find_robot(scenario.robot.model, scenario.base_dir).limits
+    document = tomllib.loads(scenario.text)  # the TOML the trials redraw (its [sweep]: `plan`)
+    return SweepSource(
+        document,
+        scenario.sweep_plan,
+        str(scenario.path),
+        scenario.text,
+        limits.position_lower,
+        limits.position_upper,
+    )
+
+
+def run_trial(source: SweepSource, seed: int, trial: int) -> list[dict[str, Any]]:
+    """Run trial `trial` of the sweep `source`; one row per planner, never raises for bad luck.
 
     Each planner is planned on its own, so one planner made infeasible by the drawn
     inputs is recorded as failed while the others still run.
     """
     from trajsim.pipeline.run import run_planner
     from trajsim.pipeline.validate import load_scenario_robot, validate
-    from trajsim.robot_spec import find_robot
     from trajsim.scenario.parse import parse_scenario
 
-    document = tomllib.loads(text)
-    plan = parse_sweep(path, document.get("sweep", {}))
-    spec = find_robot(document["robot"]["model"], Path(path).parent)
-    doc, inputs = trial_document(
-        document, plan, spec.limits.position_lower, spec.limits.position_upper, seed, trial
-    )
-    scenario = parse_scenario(doc, Path(path), text)
+    doc, inputs = trial_document(source.document, source.plan, source.lower, source.upper, seed, trial)
+    scenario = parse_scenario(doc, Path(source.path), source.text)
     base = {"trial": trial, "seed": seed, "inputs": inputs}
     try:
         robot = load_scenario_robot(scenario)
@@ -104,7 +134,7 @@ def _local(
 
     def on_done(call: tuple, rows: list[dict[str, Any]] | None, reason: str | None) -> None:
         if rows is None:
-            _, _, seed, trial = call
+            _, seed, trial = call
             base = {"trial": trial, "seed": seed, "inputs": {}}
             rows = [_failed(base, name, kind, reason or "did not finish") for name, kind in planners]
         record(rows)
@@ -160,7 +190,8 @@ def run_sweep(
         raise ScenarioError(str(db_path), "--resume", "the sweep there has another scenario, seed or trials")
     db.set_config(config)
     todo = [k for k in range(trials) if k not in db.done_trials()]
-    calls = [(scenario.text, str(scenario.path), seed, k) for k in todo]
+    source = sweep_source(scenario)
+    calls = [(source, seed, k) for k in todo]
     done = trials - len(todo)
 
     def record(rows: list[dict[str, Any]]) -> None:
@@ -197,6 +228,8 @@ def replay(db_path: Path, trial: int, out: Path) -> Path:
     from trajsim.robot_spec import find_robot
 
     document = tomllib.loads(config["scenario_text"])
+    # The database holds the scenario as text only (the sweep that parsed it has ended, maybe in
+    # another trajsim): its [sweep] is parsed again, by the one parser of [sweep].
     plan = parse_sweep(config["scenario_path"], document.get("sweep", {}))
     try:
         spec = find_robot(document["robot"]["model"], Path(config["scenario_path"]).parent)
