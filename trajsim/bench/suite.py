@@ -259,6 +259,60 @@ def _entry_failed(entry: dict[str, Any]) -> bool:
     return "error" in entry or bool(entry.get("failed_expectations"))
 
 
+def _scenario_files(paths: Sequence[str]) -> list[Path]:
+    """The scenario files `paths` name (files, or folders of them); each must exist."""
+    files = find_scenarios(paths)
+    if not files:
+        raise TrajsimError(f"no scenario files found in {', '.join(paths)}")
+    for f in files:
+        if not f.is_file():
+            raise TrajsimError(f"{f}: file not found")
+    return files
+
+
+def _read_baseline(baseline: str, tolerances: dict[str, float]) -> dict[str, Any]:
+    """The `--baseline` results.json, refused up front when unreadable or not bench's layout."""
+    try:
+        base = json.loads(Path(baseline).read_text(encoding="utf-8"))
+        if not isinstance(base, dict):
+            raise ValueError("not a JSON object")
+        baseline_failures(base, {}, tolerances)  # a malformed document fails here, not at the end
+    except (OSError, ValueError) as exc:  # unreadable, or not JSON
+        raise TrajsimError(f"{baseline}: --baseline is not a readable results.json ({exc})") from None
+    except (KeyError, TypeError, AttributeError) as exc:  # JSON, but not what `trajsim bench` writes
+        why = f"not the layout trajsim bench writes: {type(exc).__name__} {exc}"
+        raise TrajsimError(f"{baseline}: --baseline is not a readable results.json ({why})") from None
+    return base
+
+
+def _failures(entries: dict[str, dict[str, Any]], crashed: dict[str, str]) -> list[str]:
+    """One line per thing that failed: bad input, expectations, recordings, viewer, crashes."""
+    failures = []
+    for name, e in sorted(entries.items()):
+        if "error" in e:
+            failures.append(f"{name}: {e['error']}")
+        else:
+            failures += [f"{name}: {f}" for f in e["failed_expectations"]]
+            if "recording_error" in e:
+                failures.append(f"{name}: recording failed: {e['recording_error']}")
+            failures += [f"{name}: viewer: {p}" for p in e.get("viewer_problems", [])]
+    return failures + [f"{name}: did not finish: {why}" for name, why in sorted(crashed.items())]
+
+
+def _gate(
+    base: dict[str, Any], baseline: str, entries: dict[str, dict[str, Any]], tolerances: dict[str, float]
+) -> tuple[list[str], dict[str, Any]]:
+    """(failures, coverage) of this run gated against the baseline document `base`."""
+    measured = {k: clean(v) for k, v in entries.items() if "error" not in v}
+    failures = baseline_failures(base, measured, tolerances)
+    compared, new = baseline_coverage(base, measured)
+    coverage = {"file": baseline, "compared": compared, "not_in_baseline": new}
+    if measured and not compared:  # a gate that compared nothing must not pass
+        failures.append(f"{baseline}: --baseline holds none of this run's scenarios (matched by name)")
+    print(_baseline_line(coverage).replace("`", ""), file=sys.stderr)
+    return failures, coverage
+
+
 def run_bench(
     paths: Sequence[str],
     *,
@@ -280,25 +334,9 @@ def run_bench(
             `worker(path, out_dir, figures, keys, recordings)`; a module-level function.
             Tests pass one that crashes to check crash handling.
     """
-    files = find_scenarios(paths)
-    if not files:
-        raise TrajsimError(f"no scenario files found in {', '.join(paths)}")
-    for f in files:
-        if not f.is_file():
-            raise TrajsimError(f"{f}: file not found")
+    files = _scenario_files(paths)
     tolerances = parse_tolerances(tolerance)
-    base = None
-    if baseline is not None:
-        try:
-            base = json.loads(Path(baseline).read_text(encoding="utf-8"))
-            if not isinstance(base, dict):
-                raise ValueError("not a JSON object")
-            baseline_failures(base, {}, tolerances)  # a malformed document fails here, not at the end
-        except (OSError, ValueError) as exc:  # unreadable, or not JSON
-            raise TrajsimError(f"{baseline}: --baseline is not a readable results.json ({exc})") from None
-        except (KeyError, TypeError, AttributeError) as exc:  # JSON, but not what `trajsim bench` writes
-            why = f"not the layout trajsim bench writes: {type(exc).__name__} {exc}"
-            raise TrajsimError(f"{baseline}: --baseline is not a readable results.json ({why})") from None
+    base = None if baseline is None else _read_baseline(baseline, tolerances)
     jobs = max(1, jobs or os.cpu_count() or 1)
     out = Path(out_dir)
     try:
@@ -331,41 +369,45 @@ def run_bench(
             runnable.append(str(f))
         else:
             on_done(str(f), {"path": str(f), "error": error, "wall_time_s": 0.0}, None)
-    interrupted = False
-    if runnable:
-        set_headless_gl()
-        try:
-            args = (str(out), figures, keys, recordings)
-            run_tasks(runnable, worker, args, jobs, lambda p, e, r: on_done(p, e, r))
-        except KeyboardInterrupt:
-            interrupted = True
-            print(file=sys.stderr)
+    interrupted = _run_workers(runnable, worker, (str(out), figures, keys, recordings), jobs, on_done)
     unfinished = pending() + sorted(crashed)
-    failures = []
-    for name, e in sorted(entries.items()):
-        if "error" in e:
-            failures.append(f"{name}: {e['error']}")
-        else:
-            failures += [f"{name}: {f}" for f in e["failed_expectations"]]
-            if "recording_error" in e:
-                failures.append(f"{name}: recording failed: {e['recording_error']}")
-            failures += [f"{name}: viewer: {p}" for p in e.get("viewer_problems", [])]
-    failures += [f"{name}: did not finish: {why}" for name, why in sorted(crashed.items())]
+    failures = _failures(entries, crashed)
     coverage = None
     if base is not None:
-        measured = {k: clean(v) for k, v in entries.items() if "error" not in v}
-        failures += baseline_failures(base, measured, tolerances)
-        compared, new = baseline_coverage(base, measured)
-        coverage = {"file": str(baseline), "compared": compared, "not_in_baseline": new}
-        if measured and not compared:  # a gate that compared nothing must not pass
-            failures.append(f"{baseline}: --baseline holds none of this run's scenarios (matched by name)")
-        print(_baseline_line(coverage).replace("`", ""), file=sys.stderr)
+        gate_failures, coverage = _gate(base, str(baseline), entries, tolerances)
+        failures += gate_failures
     write_outputs(out, entries, unfinished, failures, jobs, time.perf_counter() - start, coverage)
+    return _exit_code(out, entries, unfinished, failures, jobs, time.perf_counter() - start, interrupted)
+
+
+def _run_workers(runnable: list[str], worker: Worker, args: tuple, jobs: int, on_done) -> bool:
+    """Run `worker` on each scenario path on the pool, `on_done` as each ends; True if interrupted."""
+    if not runnable:
+        return False
+    set_headless_gl()
+    try:
+        run_tasks(runnable, worker, args, jobs, lambda p, e, r: on_done(p, e, r))
+    except KeyboardInterrupt:
+        print(file=sys.stderr)
+        return True
+    return False
+
+
+def _exit_code(
+    out: Path,
+    entries: dict[str, dict[str, Any]],
+    unfinished: list[str],
+    failures: list[str],
+    jobs: int,
+    wall_s: float,
+    interrupted: bool,
+) -> int:
+    """Say what was written and what failed; the exit code (documented at `run_bench`)."""
     for f in failures:
         print(f"FAILED {one_line(f)}", file=sys.stderr)
     print(
         f"wrote {out / 'results.json'} and {out / 'summary.md'} "
-        f"({len(entries)} scenario(s), {time.perf_counter() - start:.1f} s, {jobs} job(s))",
+        f"({len(entries)} scenario(s), {wall_s:.1f} s, {jobs} job(s))",
         file=sys.stderr,
     )
     if interrupted:

@@ -107,67 +107,14 @@ def _measured_reference(reference: Trajectory | None, log) -> Sample:
 def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerResult:
     """Simulate and measure one planned reference; never raises for a run that goes wrong.
 
-    Simulated time: the nominal duration + settle, plus, for an online generator, its
-    ``max_delay_s`` (0 when it has none): a generator that may wait (a DMP with phase
-    stopping) still gets the whole settle after its delayed end. The sim loop is
-    fixed-length and knows nothing of planners, so the delay is declared up front
-    rather than detected. ``duration_s`` in the metrics stays the nominal duration.
+    Three steps: the joint reference (`_joint_reference`: IK, retiming at run), the simulation
+    (`_simulate`), the measurement (`_measure`). A failure in the first two is a failed result.
     """
     events = _disturbance_events(scenario, planned)
     label, kind = planned.label, planned.config.kind
-    planning_ms = planned.planning_time_ms
-    pose_traj = None
     try:
-        reference = planned.reference
-        if planned.spec.space == "cartesian":
-            from trajsim.ik.solve import solve_ik
-
-            pose_traj = reference
-            site = scenario.task.site or robot.ee_site
-            start = time.perf_counter()
-            ik = solve_ik(
-                robot.model,
-                site,
-                pose_traj,
-                robot.home,
-                planned.limits,
-                scenario.sim.timestep_s,
-                planned.ik,
-                joint_qpos_adr=robot.qpos_adr,
-                joint_dof_adr=robot.dof_adr,
-                duration_s=pose_traj.duration + scenario.sim.settle_s,  # IK runs through the settle too
-            )
-            planning_ms += (time.perf_counter() - start) * 1e3
-            if ik.infeasible_steps:
-                events.append(
-                    Event(0.0, "ik", f"{ik.infeasible_steps} IK steps infeasible: closest step taken")
-                )
-            reference = ik.trajectory
-        if planned.config.retime and (pose_traj is not None or "torque" in planned.config.retime):
-            start = time.perf_counter()
-            reference, factor = retime_at_run(robot, reference, planned.limits, planned.config.retime,
-                                              scenario.sim.timestep_s, cartesian=pose_traj is not None)
-            planning_ms += (time.perf_counter() - start) * 1e3
-            if pose_traj is not None and factor != 1.0:
-                pose_traj = TimeScaledPose(pose_traj, factor)
-        delay_s = max_delay_s(reference)  # 0 for all but an online generator that may wait
-        changes = goal_changes_for(scenario, planned.label, planned.online)
-        if changes:
-            reference = GoalSchedule(reference, changes)
-        elif isinstance(reference, OnlineGenerator) and not isinstance(reference, Trajectory):
-            reference.reset()
-        controller = scenario.controller  # built, and checked, by the parser
-        nominal_s = (pose_traj if pose_traj is not None else reference).duration
-        log = simulate(
-            robot,
-            reference,
-            controller,
-            duration_s=nominal_s + delay_s + scenario.sim.settle_s,
-            disturbances=_sim_disturbances(scenario),
-            timestep_s=scenario.sim.timestep_s,
-            plant=scenario_plant(scenario, robot.spec),
-            seed=scenario.seed,
-        )
+        reference, pose_traj, planning_ms = _joint_reference(scenario, robot, planned, events)
+        reference, log, nominal_s = _simulate(scenario, robot, planned, reference, pose_traj)
     except Exception as exc:  # a failed run is a result: report it, keep the others
         return PlannerResult(label, kind, Status.FAILED, f"{type(exc).__name__}: {exc}", events=tuple(events))
     if log.steps == 0:  # diverged in its very first step: a result, with nothing to measure
@@ -175,6 +122,97 @@ def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerRe
         events.append(Event(float(log.diverged_at), "divergence", error))
         return PlannerResult(label, kind, Status.DIVERGED, error, log=log, events=tuple(events))
     trajectory = reference if isinstance(reference, Trajectory) else None
+    metrics, ref, pose_ref, tau_ref, ee_ref, jerk_ref = _measure(
+        scenario, robot, planned, trajectory, pose_traj, log, nominal_s, planning_ms
+    )
+    status, error = Status.OK, None
+    if log.diverged:
+        status = Status.DIVERGED
+        error = f"simulation diverged at t = {log.diverged_at:.4f} s: {log.divergence}"
+        events.append(Event(float(log.diverged_at), "divergence", error))
+    return PlannerResult(
+        label, kind, status, error, Metrics.from_dict(metrics), ref, pose_ref, log, tuple(events),
+        tau_ref, ee_ref, jerk_ref,
+    )
+
+
+def _joint_reference(
+    scenario: Scenario, robot: Robot, planned: Planned, events: list[Event]
+) -> tuple[Any, Any, float]:
+    """(joint reference, pose reference or None, planning ms so far): a Cartesian planner's
+    poses through the IK, then retiming that needs the robot (torque, or after the IK)."""
+    reference, pose_traj = planned.reference, None
+    planning_ms = planned.planning_time_ms
+    if planned.spec.space == "cartesian":
+        from trajsim.ik.solve import solve_ik
+
+        pose_traj = reference
+        site = scenario.task.site or robot.ee_site
+        start = time.perf_counter()
+        ik = solve_ik(
+            robot.model,
+            site,
+            pose_traj,
+            robot.home,
+            planned.limits,
+            scenario.sim.timestep_s,
+            planned.ik,
+            joint_qpos_adr=robot.qpos_adr,
+            joint_dof_adr=robot.dof_adr,
+            duration_s=pose_traj.duration + scenario.sim.settle_s,  # IK runs through the settle too
+        )
+        planning_ms += (time.perf_counter() - start) * 1e3
+        if ik.infeasible_steps:
+            events.append(Event(0.0, "ik", f"{ik.infeasible_steps} IK steps infeasible: closest step taken"))
+        reference = ik.trajectory
+    if planned.config.retime and (pose_traj is not None or "torque" in planned.config.retime):
+        start = time.perf_counter()
+        reference, factor = retime_at_run(robot, reference, planned.limits, planned.config.retime,
+                                          scenario.sim.timestep_s, cartesian=pose_traj is not None)
+        planning_ms += (time.perf_counter() - start) * 1e3
+        if pose_traj is not None and factor != 1.0:
+            pose_traj = TimeScaledPose(pose_traj, factor)
+    return reference, pose_traj, planning_ms
+
+
+def _simulate(scenario: Scenario, robot: Robot, planned: Planned, reference: Any, pose_traj: Any):
+    """(reference as simulated, log, nominal duration s). Simulated time: the nominal duration +
+    settle, plus, for an online generator, its ``max_delay_s`` (0 when it has none): a generator
+    that may wait (a DMP with phase stopping) still gets the whole settle after its delayed end.
+    The sim loop is fixed-length and knows nothing of planners, so the delay is declared up front
+    rather than detected. ``duration_s`` in the metrics stays the nominal duration."""
+    delay_s = max_delay_s(reference)  # 0 for all but an online generator that may wait
+    changes = goal_changes_for(scenario, planned.label, planned.online)
+    if changes:
+        reference = GoalSchedule(reference, changes)
+    elif isinstance(reference, OnlineGenerator) and not isinstance(reference, Trajectory):
+        reference.reset()
+    nominal_s = (pose_traj if pose_traj is not None else reference).duration
+    log = simulate(
+        robot,
+        reference,
+        scenario.controller,  # built, and checked, by the parser
+        duration_s=nominal_s + delay_s + scenario.sim.settle_s,
+        disturbances=_sim_disturbances(scenario),
+        timestep_s=scenario.sim.timestep_s,
+        plant=scenario_plant(scenario, robot.spec),
+        seed=scenario.seed,
+    )
+    return reference, log, nominal_s
+
+
+def _measure(
+    scenario: Scenario,
+    robot: Robot,
+    planned: Planned,
+    trajectory: Trajectory | None,
+    pose_traj: Any,
+    log,
+    nominal_s: float,
+    planning_ms: float,
+):
+    """(metrics dict, joint reference, pose reference, reference torque and end-effector
+    path, jerk as met): the run measured against its reference."""
     ref = _measured_reference(trajectory, log)
     pose_ref = None
     if pose_traj is not None:
@@ -201,15 +239,7 @@ def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerRe
         settle_tolerance_rad=scenario.sim.settle_tolerance_rad,
         reference_ee_pos=ee_ref,
     )
-    status, error = Status.OK, None
-    if log.diverged:
-        status = Status.DIVERGED
-        error = f"simulation diverged at t = {log.diverged_at:.4f} s: {log.divergence}"
-        events.append(Event(float(log.diverged_at), "divergence", error))
-    return PlannerResult(
-        label, kind, status, error, Metrics.from_dict(metrics), ref, pose_ref, log, tuple(events),
-        tau_ref, ee_ref, jerk_ref,
-    )
+    return metrics, ref, pose_ref, tau_ref, ee_ref, jerk_ref
 
 
 def iter_scenario(
