@@ -163,32 +163,10 @@ def _read_sidecar(sidecar: Path, mjcf: Path | None, default_name: str) -> RobotS
     if mjcf is None:
         mjcf = _resolve_mjcf(sidecar, doc.get("mjcf"), bad)
 
-    limits_doc = doc.get("limits")
-    if not isinstance(limits_doc, dict):
-        raise bad("limits", "missing table [limits]")
-    missing = [k for k in _LIMIT_KEYS if k not in limits_doc]
-    if missing or set(limits_doc) - set(_LIMIT_KEYS):
-        extra = sorted(set(limits_doc) - set(_LIMIT_KEYS))
-        raise bad(
-            f"limits.{(missing or extra)[0]}",
-            f"{'missing' if missing else 'unknown key'}; [limits] needs exactly {', '.join(_LIMIT_KEYS)}",
-        )
-    try:
-        limits = JointLimits(**{k: _numbers(limits_doc[k], dof, f"limits.{k}") for k in _LIMIT_KEYS})
-    except ValueError as exc:
-        raise ValueError(f"{sidecar}: {exc}") from exc
-    if not np.all(np.isfinite(limits.torque)):
-        raise bad("limits.torque", "must be finite: it sets the actuators' ctrlrange")
-
+    limits = _sidecar_limits(sidecar, doc.get("limits"), dof, bad)
     home = _numbers(doc.get("home"), dof, "home", sidecar=sidecar, vector_only=True)
     check_home(home, limits, f"{sidecar}: `home`")
-
-    sources = doc.get("sources")
-    if not isinstance(sources, dict):
-        raise bad("sources", "missing table [sources] (where each number came from)")
-    for key in _SOURCE_KEYS:
-        if not isinstance(sources.get(key), str) or not sources[key].strip():
-            raise bad(f"sources.{key}", "must cite where the limit came from (or say it was chosen, and why)")
+    sources = _sidecar_sources(doc.get("sources"), bad)
     edits = doc.get("mjcf_edits", [])
     if not isinstance(edits, list) or any(e not in MJCF_EDITS for e in edits):
         raise bad("mjcf_edits", f"must be a list drawn from {', '.join(MJCF_EDITS)}, got {edits!r}")
@@ -208,6 +186,38 @@ def _read_sidecar(sidecar: Path, mjcf: Path | None, default_name: str) -> RobotS
         plant=plant,
         sidecar=sidecar,
     )
+
+
+def _sidecar_limits(
+    sidecar: Path, limits_doc: object, dof: int, bad: Callable[[str, str], ValueError]
+) -> JointLimits:
+    """The sidecar's `[limits]`: exactly `_LIMIT_KEYS`, torque finite (it sets the ctrlrange)."""
+    if not isinstance(limits_doc, dict):
+        raise bad("limits", "missing table [limits]")
+    missing = [k for k in _LIMIT_KEYS if k not in limits_doc]
+    if missing or set(limits_doc) - set(_LIMIT_KEYS):
+        extra = sorted(set(limits_doc) - set(_LIMIT_KEYS))
+        raise bad(
+            f"limits.{(missing or extra)[0]}",
+            f"{'missing' if missing else 'unknown key'}; [limits] needs exactly {', '.join(_LIMIT_KEYS)}",
+        )
+    try:
+        limits = JointLimits(**{k: _numbers(limits_doc[k], dof, f"limits.{k}") for k in _LIMIT_KEYS})
+    except ValueError as exc:
+        raise ValueError(f"{sidecar}: {exc}") from exc
+    if not np.all(np.isfinite(limits.torque)):
+        raise bad("limits.torque", "must be finite: it sets the actuators' ctrlrange")
+    return limits
+
+
+def _sidecar_sources(sources: object, bad: Callable[[str, str], ValueError]) -> dict:
+    """The sidecar's `[sources]`: where each number came from, one text per `_SOURCE_KEYS`."""
+    if not isinstance(sources, dict):
+        raise bad("sources", "missing table [sources] (where each number came from)")
+    for key in _SOURCE_KEYS:
+        if not isinstance(sources.get(key), str) or not sources[key].strip():
+            raise bad(f"sources.{key}", "must cite where the limit came from (or say it was chosen, and why)")
+    return sources
 
 
 def check_home(home: np.ndarray, limits: JointLimits, where: str) -> None:

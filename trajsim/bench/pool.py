@@ -89,12 +89,7 @@ def run_tasks(
                 if slot.task is None:
                     continue
                 path = slot.task
-                message = None
-                if slot.conn.poll():
-                    try:
-                        message = slot.conn.recv()
-                    except (EOFError, OSError):
-                        message = None
+                message = _answer(slot)
                 if message is not None:
                     status, payload = message
                     if status == "ok":
@@ -115,12 +110,27 @@ def run_tasks(
             slot.process.terminate()
         raise
     finally:
-        for slot in slots:
-            slot.process.join(timeout=5)
-            if slot.process.is_alive():
-                slot.process.kill()
-                slot.process.join()
-            slot.conn.close()
+        _close(slots)
+
+
+def _answer(slot: _Slot) -> tuple[str, Any] | None:
+    """The worker's (status, payload) for its task if it arrived; None if not yet or if its pipe broke."""
+    if not slot.conn.poll():
+        return None
+    try:
+        return slot.conn.recv()
+    except (EOFError, OSError):
+        return None
+
+
+def _close(slots: list[_Slot]) -> None:
+    """Join every worker (killed after 5 s) and close its pipe."""
+    for slot in slots:
+        slot.process.join(timeout=5)
+        if slot.process.is_alive():
+            slot.process.kill()
+            slot.process.join()
+        slot.conn.close()
 
 
 def set_headless_gl() -> None:

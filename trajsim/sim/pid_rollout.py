@@ -149,6 +149,75 @@ def feedforward(
     return reference_dynamics(robot, q, qd, qdd, nominal, path=False)[0]
 
 
+def _initial_state(
+    plant: mujoco.MjModel,
+    data: mujoco.MjData,
+    robot: Robot,
+    q0: np.ndarray,
+    qd0: np.ndarray,
+    init: Callable[[mujoco.MjData], None] | None,
+) -> np.ndarray:
+    """`data` set to the start (q0, qd0, or `init`'s) and forwarded; its full physics state.
+
+    The clock starts at T0 > 0 (nothing in the model reads time): a reset restarts it at 0,
+    so the step that diverged is found even when it is step 0 (from t = 0 its end time
+    h would read as normal).
+    """
+    if init is None:
+        data.qpos[robot.qpos_adr] = q0
+        data.qvel[robot.dof_adr] = qd0
+        data.time = _T0_S
+    else:
+        data.time = _T0_S
+        init(data)
+    mujoco.mj_forward(plant, data)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.empty(mujoco.mj_stateSize(plant, spec))
+    mujoco.mj_getState(plant, data, state0, spec)
+    return state0
+
+
+def _controls(
+    variant: PidVariant,
+    plant: mujoco.MjModel,
+    ctrl_ff: np.ndarray,
+    q_ref: np.ndarray,
+    xfrc: np.ndarray | None,
+) -> tuple[np.ndarray, int]:
+    """The rollout's (1, n, width) controls (motor feed-forward, PID setpoints, pushes) and their spec."""
+    n = q_ref.shape[0]
+    width = plant.nu + (0 if xfrc is None else xfrc.shape[1])
+    control = np.zeros((1, n, width))
+    control[0, :, variant.motors] = ctrl_ff.T
+    control[0, :, variant.pids] = q_ref.T
+    cspec = mujoco.mjtState.mjSTATE_CTRL.value
+    if xfrc is not None:
+        control[0, :, plant.nu :] = xfrc
+        cspec |= mujoco.mjtState.mjSTATE_XFRC_APPLIED.value
+    return control, cspec
+
+
+def _diverged_row(t_after: np.ndarray, h: float) -> int:
+    """The step that diverged: a reset restarts time at 0, so the first step whose end time is
+    not T0 + (k+1) h (the last step if none, a divergence found only at the end)."""
+    n = t_after.shape[0]
+    expected = _T0_S + (np.arange(n) + 1) * h
+    bad = np.flatnonzero(np.abs(t_after - expected) > 0.5 * h)
+    return int(bad[0]) if bad.size else n - 1
+
+
+def _body_poses(variant: PidVariant, sens: np.ndarray, nbody: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every body's position and quaternion per step, from the variant's framepos/framequat sensors."""
+    n = sens.shape[0]
+    body_pos, body_quat = body_pose_arrays(n, nbody)
+    body_pos[:, 0], body_quat[:, 0] = 0.0, (1.0, 0.0, 0.0, 0.0)  # the world body
+    cols = variant.body_adr[:, None] + np.arange(7)[None, :]
+    pose = sens[:, cols]
+    body_pos[:, 1:] = pose[:, :, :3]
+    body_quat[:, 1:] = pose[:, :, 3:]
+    return body_pos, body_quat
+
+
 def run_rollout(
     variant: PidVariant,
     plant: mujoco.MjModel,
@@ -170,28 +239,8 @@ def run_rollout(
     """
     n = q_ref.shape[0]
     data = mujoco.MjData(plant)
-    # Start the clock at T0 > 0 (nothing in the model reads time): a reset restarts it at 0,
-    # so the step that diverged is found even when it is step 0 (from t = 0 its end time
-    # h would read as normal).
-    if init is None:
-        data.qpos[robot.qpos_adr] = q0
-        data.qvel[robot.dof_adr] = qd0
-        data.time = _T0_S
-    else:
-        data.time = _T0_S
-        init(data)
-    mujoco.mj_forward(plant, data)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state0 = np.empty(mujoco.mj_stateSize(plant, spec))
-    mujoco.mj_getState(plant, data, state0, spec)
-    width = plant.nu + (0 if xfrc is None else xfrc.shape[1])
-    control = np.zeros((1, n, width))
-    control[0, :, variant.motors] = ctrl_ff.T
-    control[0, :, variant.pids] = q_ref.T
-    cspec = mujoco.mjtState.mjSTATE_CTRL.value
-    if xfrc is not None:
-        control[0, :, plant.nu :] = xfrc
-        cspec |= mujoco.mjtState.mjSTATE_XFRC_APPLIED.value
+    state0 = _initial_state(plant, data, robot, q0, qd0, init)
+    control, cspec = _controls(variant, plant, ctrl_ff, q_ref, xfrc)
     state, sens = mujoco.rollout.rollout(plant, data, state0[None], control, control_spec=cspec, nstep=n)
     state, sens = state[0], sens[0]
     # State layout of mjSTATE_FULLPHYSICS starts with time, qpos, qvel.
@@ -200,19 +249,10 @@ def run_rollout(
     v0, v1 = 1 + plant.nq, 1 + plant.nq + plant.nv
     qvel = np.vstack([state0[None, v0:v1], state[:, v0:v1]])
     h = plant.opt.timestep
-    rows, div_k, text = n, None, divergence_text(data)
-    if text is not None:
-        # A reset restarts time at 0: the first step whose end time is not T0 + (k+1) h diverged.
-        expected = _T0_S + (np.arange(n) + 1) * h
-        bad = np.flatnonzero(np.abs(t_after - expected) > 0.5 * h)
-        div_k = int(bad[0]) if bad.size else n - 1
-        rows = div_k
-    body_pos, body_quat = body_pose_arrays(n, plant.nbody)
-    body_pos[:, 0], body_quat[:, 0] = 0.0, (1.0, 0.0, 0.0, 0.0)  # the world body
-    cols = variant.body_adr[:, None] + np.arange(7)[None, :]
-    pose = sens[:, cols]
-    body_pos[:, 1:] = pose[:, :, :3]
-    body_quat[:, 1:] = pose[:, :, 3:]
+    text = divergence_text(data)
+    div_k = None if text is None else _diverged_row(t_after, h)
+    rows = n if div_k is None else div_k
+    body_pos, body_quat = _body_poses(variant, sens, plant.nbody)
     if index is None:
         da = robot.dof_adr
         q, qd, qd_all = qpos[:n, robot.qpos_adr], qvel[:n, da], qvel[:, da]

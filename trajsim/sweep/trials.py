@@ -166,29 +166,10 @@ def run_sweep(
     seed = scenario.seed if seed is None else seed
     if seed < 0:  # numpy's SeedSequence takes none
         raise ScenarioError(scenario_path, "--seed", f"must be a whole number >= 0, got {seed}")
-    out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:  # a file in the way, no permission
-        raise ScenarioError(str(out), "--out", f"cannot be created ({exc.strerror})") from None
-    db_path = out / "results.db"
-    if db_path.exists() and not resume:
-        raise ScenarioError(str(db_path), "--out", "already holds a sweep; use --resume or another --out")
+    db_path = _results_db(Path(out_dir), resume)
     if ray_address:
         ray_connect(ray_address)  # before the database, so that a bad address leaves no sweep behind
-    db = SweepDB(db_path)
-    config = {
-        "scenario_path": str(scenario.path.resolve()),  # so --replay finds its files from any folder
-        "scenario_text": scenario.text,
-        "seed": str(seed),
-        "trials": str(trials),
-        "trajsim_version": __version__,
-    }
-    old = db.config()
-    if old and any(old.get(k) != config[k] for k in ("scenario_text", "seed", "trials")):
-        db.close()
-        raise ScenarioError(str(db_path), "--resume", "the sweep there has another scenario, seed or trials")
-    db.set_config(config)
+    db = _open_db(db_path, scenario, seed, trials)
     todo = [k for k in range(trials) if k not in db.done_trials()]
     source = sweep_source(scenario)
     calls = [(source, seed, k) for k in todo]
@@ -211,6 +192,36 @@ def run_sweep(
     finally:
         db.close()
     return db_path
+
+
+def _results_db(out: Path, resume: bool) -> Path:
+    """`out/results.db`, its folder made; refused when a sweep is there and `resume` is off."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a file in the way, no permission
+        raise ScenarioError(str(out), "--out", f"cannot be created ({exc.strerror})") from None
+    db_path = out / "results.db"
+    if db_path.exists() and not resume:
+        raise ScenarioError(str(db_path), "--out", "already holds a sweep; use --resume or another --out")
+    return db_path
+
+
+def _open_db(db_path: Path, scenario: Scenario, seed: int, trials: int) -> SweepDB:
+    """The sweep's database, holding what it runs (a resumed one must hold the same)."""
+    db = SweepDB(db_path)
+    config = {
+        "scenario_path": str(scenario.path.resolve()),  # so --replay finds its files from any folder
+        "scenario_text": scenario.text,
+        "seed": str(seed),
+        "trials": str(trials),
+        "trajsim_version": __version__,
+    }
+    old = db.config()
+    if old and any(old.get(k) != config[k] for k in ("scenario_text", "seed", "trials")):
+        db.close()
+        raise ScenarioError(str(db_path), "--resume", "the sweep there has another scenario, seed or trials")
+    db.set_config(config)
+    return db
 
 
 def replay(db_path: Path, trial: int, out: Path) -> Path:
