@@ -17,6 +17,29 @@ def body_pose_arrays(steps: int, nbody: int) -> tuple[np.ndarray, np.ndarray]:
     return np.empty((steps, nbody, 3), BODY_POSE_DTYPE), np.empty((steps, nbody, 4), BODY_POSE_DTYPE)
 
 
+def reference_rows(
+    ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None, generator, n: int, dof: int, h: float
+) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray]:
+    """(online, q_ref, qd_ref, qdd_ref) for a per-step loop: the sampled reference `ref`, or
+    for an online `generator` (`ref` None) rows the loop fills as it steps it, row 0 done here."""
+    if ref is not None:
+        return False, *ref
+    q_ref, qd_ref, qdd_ref = (np.zeros((n, dof)) for _ in range(3))
+    q_ref[0], qd_ref[0], qdd_ref[0] = generator.step(h, None)
+    return True, q_ref, qd_ref, qdd_ref
+
+
+def ee_quaternions(ee_mat: np.ndarray, rows: int) -> np.ndarray:
+    """(n, 4) end-effector quaternions of the first `rows` logged rotation matrices (n, 9), the
+    conversion MuJoCo's framequat sensor does; done after a loop, not in it."""
+    import mujoco  # here: a SimLog is read (metrics, recordings) without MuJoCo
+
+    ee_quat = np.empty((ee_mat.shape[0], 4))
+    for k in range(rows):
+        mujoco.mju_mat2Quat(ee_quat[k], ee_mat[k])
+    return ee_quat
+
+
 @dataclass(frozen=True)
 class SimLog:
     """The state of one run at every control step (row k is time `t[k]`).

@@ -25,6 +25,7 @@ import numpy as np
 from trajsim.plant_config import PlantConfig
 from trajsim.sim.controllers import ControllerConfig, motor_ids
 from trajsim.sim.dynamics import contiguous_index
+from trajsim.sim.log import body_pose_arrays, ee_quaternions, reference_rows
 from trajsim.sim.pid_rollout import BAD_STATE, divergence_text
 from trajsim.sim.plant import PlantIndex, gaz_friction_fn, prime_actuators, set_initial_state
 
@@ -80,27 +81,17 @@ def plant_loop(
     nqa, nda = contiguous_index(robot.qpos_adr), contiguous_index(robot.dof_adr)  # the nominal model's
     mq, md, dq, dd = index.motor_qpos, index.motor_dof, index.defl_qpos, index.defl_dof
     elastic = dq is not None
-    online = ref is None
-    if online:
-        q_ref, qd_ref, qdd_ref = (np.zeros((n, dof)) for _ in range(3))
-        q_ref[0], qd_ref[0], qdd_ref[0] = generator.step(h, None)
-    else:
-        q_ref, qd_ref, qdd_ref = ref
+    online, q_ref, qd_ref, qdd_ref = reference_rows(ref, generator, n, dof, h)
     set_initial_state(model, data, index, plant, q_ref[0], qd_ref[0])
     noise_q, noise_qd = measurement_noise(plant, n, dof, seed)
     noisy = plant.noise_position > 0 or plant.noise_velocity > 0
     res = plant.encoder_resolution
     inv_res = 1.0 / res if res > 0.0 else 0.0
-    hold = 1 if plant.control_rate_hz is None else round(1.0 / (plant.control_rate_hz * h))
-    rate = None if plant.torque_rate_limit is None else plant.torque_rate_limit * hold * h
+    hold, rate = control_hold(plant, h)
     friction = gaz_friction_fn(plant.identified) if plant.friction == "identified" else None
     link_side = plant.link_sensing and elastic
-    # Whole qpos / qvel / qacc rows are logged (one copy each) and split into link and motor
-    # side after the loop, vectorised.
-    lqpos, lqvel, lqacc = np.empty((n, model.nq)), np.empty((n, model.nv)), np.empty((n, model.nv))
-    log = {"tau": np.empty((n, dof)), "ee_pos": np.empty((n, 3))}
-    ee_mat = np.empty((n, 9))
-    log["body_pos"], log["body_quat"] = np.empty((n, model.nbody, 3)), np.empty((n, model.nbody, 4))
+    log = _log_rows(n, model, dof)
+    lqpos, lqvel, lqacc, ee_mat = log.pop("qpos"), log.pop("qvel"), log.pop("qacc"), log.pop("ee_mat")
     ltau, lee, lbp, lbq = log["tau"], log["ee_pos"], log["body_pos"], log["body_quat"]
     qs_buf, qds_buf, delta = np.empty(dof), np.empty(dof), np.empty(dof)
     qpos, qvel, qacc, ctrl, frc_act = data.qpos, data.qvel, data.qacc, data.ctrl, data.qfrc_actuator
@@ -196,12 +187,26 @@ def plant_loop(
         ee_mat[k] = site_xmat[sid]
         lbp[k] = xpos
         lbq[k] = xquat
-    ee_quat = np.empty((n, 4))
-    for k in range(rows):
-        mujoco.mju_mat2Quat(ee_quat[k], ee_mat[k])
     log["q"], log["qd"] = index.link(lqpos, lqvel)
     log["qdd"] = index.link(lqpos, lqacc)[1]
     log["q_motor"], log["qd_motor"] = lqpos[:, mq], lqvel[:, md]
-    log.update(ee_quat=ee_quat, q_ref=q_ref, qd_ref=qd_ref, qdd_ref=qdd_ref)
+    log.update(ee_quat=ee_quaternions(ee_mat, rows), q_ref=q_ref, qd_ref=qd_ref, qdd_ref=qdd_ref)
     log.update(rows=rows, diverged_k=div_k, divergence=divergence_text(data))
+    return log
+
+
+def control_hold(plant: PlantConfig, h: float) -> tuple[int, float | None]:
+    """(physics steps a command is held, the most it may move per update or None): the control
+    rate as a whole number of steps of `h`, and the torque-rate limit over that period."""
+    hold = 1 if plant.control_rate_hz is None else round(1.0 / (plant.control_rate_hz * h))
+    rate = None if plant.torque_rate_limit is None else plant.torque_rate_limit * hold * h
+    return hold, rate
+
+
+def _log_rows(n: int, model: mujoco.MjModel, dof: int) -> dict[str, np.ndarray]:
+    """The loop's empty log rows. Whole qpos / qvel / qacc rows are logged (one copy each) and
+    split into link and motor side after the loop, vectorised; `ee_mat` becomes quaternions."""
+    log = {"qpos": np.empty((n, model.nq)), "qvel": np.empty((n, model.nv)), "qacc": np.empty((n, model.nv))}
+    log.update(tau=np.empty((n, dof)), ee_pos=np.empty((n, 3)), ee_mat=np.empty((n, 9)))
+    log["body_pos"], log["body_quat"] = body_pose_arrays(n, model.nbody)
     return log

@@ -23,7 +23,7 @@ from trajsim.plant_config import PlantConfig
 from trajsim.sim.controllers import ControllerConfig, motor_ids
 from trajsim.sim.disturbances import Disturbance, Payload, Push, add_payloads, check_bodies, push_schedule
 from trajsim.sim.dynamics import contiguous_index
-from trajsim.sim.log import SimLog, body_pose_arrays
+from trajsim.sim.log import SimLog, body_pose_arrays, ee_quaternions, reference_rows
 from trajsim.sim.pid_rollout import BAD_STATE, divergence_text, feedforward, pid_variant, run_rollout
 from trajsim.sim.plant_run import run_plant
 from trajsim.sim.robot import Robot
@@ -132,12 +132,7 @@ def _python_loop(robot, plant, nominal, controller, variant, ref, generator, xfr
         raise ValueError(f"robot {robot.name!r}: motors must have gear 1 (ctrl = joint torque)")
     motors = contiguous_index(motors)
     pids = contiguous_index(variant.pids) if variant is not None else None
-    online = ref is None
-    if online:
-        q_ref, qd_ref, qdd_ref = (np.zeros((n, dof)) for _ in range(3))
-        q_ref[0], qd_ref[0], qdd_ref[0] = generator.step(h, None)
-    else:
-        q_ref, qd_ref, qdd_ref = ref
+    online, q_ref, qd_ref, qdd_ref = reference_rows(ref, generator, n, dof, h)
     data.qpos[qa] = q_ref[0]
     data.qvel[da] = qd_ref[0]
     log = {k: np.empty((n, dof)) for k in ("q", "qd", "qdd", "tau")}
@@ -195,9 +190,6 @@ def _python_loop(robot, plant, nominal, controller, variant, ref, generator, xfr
         ee_mat[k] = site_xmat[sid]
         lbp[k] = xpos
         lbq[k] = xquat
-    ee_quat = np.empty((n, 4))
-    for k in range(rows):  # after the loop: same conversion as MuJoCo's framequat sensor
-        mujoco.mju_mat2Quat(ee_quat[k], ee_mat[k])
-    log.update(ee_quat=ee_quat, q_ref=q_ref, qd_ref=qd_ref, qdd_ref=qdd_ref)
+    log.update(ee_quat=ee_quaternions(ee_mat, rows), q_ref=q_ref, qd_ref=qd_ref, qdd_ref=qdd_ref)
     log.update(rows=rows, diverged_k=div_k, divergence=divergence_text(data))
     return log
