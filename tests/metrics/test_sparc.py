@@ -101,3 +101,42 @@ def test_path_speed_and_sample_rate() -> None:
     pos = np.array([0.1, 0.2, 0.3]) + np.outer(s, u)
     np.testing.assert_allclose(path_speed(t, pos), 2 * t, atol=1e-9)  # second order: exact for a parabola
     assert sample_rate(t) == pytest.approx(1000.0)
+
+
+def _sparc_by_one_padded_fft(speed, fs_hz, padlevel=4, fc_hz=10.0, amp_th=0.05):
+    """SPARC as the reference code computes it: one `nfft`-point FFT of the zero-padded speed."""
+    nfft = 2 ** (math.ceil(math.log2(speed.size)) + padlevel)
+    spectrum = np.fft.rfft(speed, nfft)
+    keep = min(spectrum.size, math.floor(fc_hz * nfft / fs_hz) + 1)
+    f = np.arange(keep) * (fs_hz / nfft)
+    mag = np.abs(spectrum[:keep]) / np.abs(spectrum).max()
+    above = np.flatnonzero(mag >= amp_th)
+    if above.size < 2:
+        return None
+    f, mag = f[above[0] : above[-1] + 1], mag[above[0] : above[-1] + 1]
+    return -float(np.sum(np.hypot(np.diff(f) / (f[-1] - f[0]), np.diff(mag))))
+
+
+_RNG = np.random.default_rng(7)
+SIGNALS = {
+    "gaussian": V_GAUSS,
+    "two bumps": np.exp(-20 * (T_GAUSS - 0.3) ** 2) + np.exp(-20 * (T_GAUSS + 0.3) ** 2),
+    "noise": _RNG.random(1000),
+    "signed sine (peak not at 0 Hz)": np.sin(np.linspace(0.0, 20.0, 777)),
+    "power-of-two length": np.exp(-5 * np.linspace(-1.0, 1.0, 1024) ** 2),
+    "a 22.5 s run at 1 kHz": np.abs(np.sin(np.linspace(0.0, 3.0, 22501))) + 0.01 * _RNG.random(22501),
+}
+
+
+@pytest.mark.parametrize("name", SIGNALS)
+@pytest.mark.parametrize("padlevel", [0, 1, 4, 5])
+@pytest.mark.parametrize("fs_hz", [100.0, 1000.0])
+def test_sparc_spectrum_by_residues_equals_the_one_padded_fft(name, padlevel, fs_hz) -> None:
+    """`sparc` transforms the 2^padlevel residue classes of the padded spectrum one at a time (a
+    fraction of the memory); its value is the one padded FFT's to rounding."""
+    speed = SIGNALS[name]
+    expected = _sparc_by_one_padded_fft(speed, fs_hz, padlevel)
+    got = sparc(speed, fs_hz, padlevel=padlevel)
+    assert (got is None) == (expected is None)
+    if expected is not None:
+        assert got == pytest.approx(expected, rel=1e-12)

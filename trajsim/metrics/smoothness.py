@@ -223,15 +223,43 @@ def sparc(
     if speed.size < 2 or not np.any(speed):
         return None
     nfft = 2 ** (math.ceil(math.log2(speed.size)) + int(padlevel))
-    spectrum = np.fft.rfft(speed, nfft)
-    keep = min(spectrum.size, math.floor(fc_hz * nfft / fs_hz) + 1)  # the lines f <= fc_hz
+    keep = min(nfft // 2 + 1, math.floor(fc_hz * nfft / fs_hz) + 1)  # the lines f <= fc_hz
+    low, peak = _padded_spectrum(speed, nfft, keep)
     f = np.arange(keep) * (fs_hz / nfft)
-    mag = np.abs(spectrum[:keep]) / np.abs(spectrum).max()
+    mag = low / peak
     above = np.flatnonzero(mag >= amp_th)
     if above.size < 2:
         return None
     f, mag = f[above[0] : above[-1] + 1], mag[above[0] : above[-1] + 1]
     return -float(np.sum(np.hypot(np.diff(f) / (f[-1] - f[0]), np.diff(mag))))
+
+
+def _padded_spectrum(x: np.ndarray, nfft: int, keep: int) -> tuple[np.ndarray, float]:
+    r"""(|X(k)| for k < keep, max over k of |X(k)|) of the `nfft`-point DFT of `x` zero-padded,
+    without the `nfft`-point transform: SPARC pads 16x, and that transform (its padded input,
+    output and magnitudes) was the largest transient of a run, ~290 B per sample.
+
+    With `nfft` = L P, P = :math:`2^{\lceil \log_2 N \rceil}` >= N and line k = L m + r:
+    :math:`X(Lm + r) = \sum_n x_n e^{-2\pi i r n/nfft} e^{-2\pi i m n/P}`, the P-point DFT of
+    `x` turned by r/nfft cycles per sample. So the L residues r are transformed one at a time
+    (P points each), keeping only the lines below `keep` and the running peak: equal to the
+    padded transform up to rounding (relative 1e-15), in ~1/L of its memory.
+    """
+    n = x.size
+    p = 2 ** math.ceil(math.log2(n))
+    if nfft <= p:  # no padding beyond the power of two (or truncation): one transform is small
+        spectrum = np.abs(np.fft.rfft(x, nfft))
+        return spectrum[:keep], float(spectrum.max())
+    lines = nfft // p
+    low = np.empty(keep)
+    peak = 0.0
+    turn = np.arange(n) * (-2.0 * np.pi / nfft)
+    for r in range(lines):
+        part = np.abs(np.fft.fft(x * np.exp(1j * r * turn), p))
+        peak = max(peak, float(part.max()))
+        mine = low[r::lines]  # lines r, r + L, ... below `keep`
+        mine[:] = part[: mine.size]
+    return low, peak
 
 
 def ldlj_speed_profile(speed: Any, fs_hz: float) -> float | None:
