@@ -253,3 +253,15 @@ def test_fast_path_and_per_step_loop_agree(onelink, monkeypatch):
 def test_rigid_log_has_motor_side_equal_to_link_side(onelink):
     log = simulate(onelink, constant_velocity(0.1, 0.2), STIFF, duration_s=0.2)
     assert log.q_motor is log.q and log.qd_motor is log.qd
+
+
+def test_plant_loop_keeps_body_poses_at_the_pose_rate(onelink):
+    """The realistic plant's per-step loop keeps the same rows of body poses as the rigid one."""
+    plant = plant_of(onelink, {"sensor_noise": {"position": 1e-4, "velocity": 1e-2}})
+    ctl = ControllerConfig("pd_gravity", kp=400.0, kd=40.0)
+    hold = constant_velocity(0.0, 1.0)
+    every = simulate(onelink, hold, ctl, duration_s=0.2, plant=plant, seed=1)
+    kept = simulate(onelink, hold, ctl, duration_s=0.2, plant=plant, seed=1, pose_rate_hz=100.0)
+    np.testing.assert_array_equal(kept.body_rows, np.arange(0, 201, 10))
+    np.testing.assert_array_equal(kept.body_pos, every.body_pos[kept.body_rows])
+    np.testing.assert_array_equal(kept.tau, every.tau)

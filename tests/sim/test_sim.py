@@ -424,3 +424,27 @@ def test_divergence_time_is_the_step_that_diverged(planar, cfg, start_s):
     k = round(start_s / 0.01)
     assert log.diverged and log.diverged_at == pytest.approx(start_s)
     assert log.steps == k and np.all(np.isfinite(log.q))
+
+
+@pytest.mark.parametrize("cfg", [CT, PDG, PID], ids=lambda c: c.kind)
+def test_body_poses_kept_at_the_pose_rate_are_those_of_every_step(planar, cfg):
+    """`pose_rate_hz` keeps every stride-th body pose and the last (as the recording thins them),
+    the very values the every-step log holds there; nothing else in the log changes."""
+    every = simulate(planar, MOVE, cfg, duration_s=0.5055)
+    kept = simulate(planar, MOVE, cfg, duration_s=0.5055, pose_rate_hz=100.0)
+    n = every.steps
+    np.testing.assert_array_equal(kept.body_rows, [*range(0, n, 10), n - 1])
+    np.testing.assert_array_equal(kept.body_pos, every.body_pos[kept.body_rows])
+    np.testing.assert_array_equal(kept.body_quat, every.body_quat[kept.body_rows])
+    assert every.body_rows is None and every.body_pos.shape[0] == n
+    for name in ("t", "q", "qd", "qdd", "tau", "ee_pos", "ee_quat", "q_ref"):
+        np.testing.assert_array_equal(getattr(kept, name), getattr(every, name))
+
+
+@pytest.mark.parametrize("cfg", [CT, PID], ids=lambda c: c.kind)
+def test_kept_body_poses_end_with_a_diverged_log(planar, cfg):
+    push = Push("link2", (0.0, 0.0, 1e300), start_s=0.0255, duration_s=0.001)
+    log = simulate(planar, MOVE, cfg, duration_s=0.5, disturbances=[push], pose_rate_hz=100.0)
+    assert log.diverged and log.steps == 26
+    np.testing.assert_array_equal(log.body_rows, [0, 10, 20])
+    assert log.body_pos.shape[0] == log.body_quat.shape[0] == 3 and np.all(np.isfinite(log.body_pos))

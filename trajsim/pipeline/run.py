@@ -25,6 +25,7 @@ from trajsim.scenario.goal_change import goal_changes_for
 from trajsim.scenario.parse import Expectation, Scenario
 from trajsim.sim import Payload, Push, Robot, simulate
 from trajsim.sim.dynamics import reference_dynamics
+from trajsim.sim.log import POSE_RATE_HZ
 from trajsim.trajectory import OnlineGenerator, PiecewisePolynomial, Sample, SetsGoal, Trajectory, max_delay_s
 
 _DERIVATIVE_KINDS = ("position", "velocity", "acceleration", "jerk")
@@ -197,6 +198,7 @@ def _simulate(scenario: Scenario, robot: Robot, planned: Planned, reference: Any
         timestep_s=scenario.sim.timestep_s,
         plant=scenario_plant(scenario, robot.spec),
         seed=scenario.seed,
+        pose_rate_hz=POSE_RATE_HZ,  # body poses serve the recording only: kept at its rate
     )
     return reference, log, nominal_s
 

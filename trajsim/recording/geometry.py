@@ -158,8 +158,9 @@ def log_body_poses(
             f"`log.body_pos` / `log.body_quat` must hold {model.nbody} bodies, "
             f"got shapes {log.body_pos.shape} and {log.body_quat.shape}"
         )
-    rows = pose_rows(log.t, rate_hz)
-    index = [time_column(log.t[rows])]
+    t = log.t if log.body_rows is None else log.t[log.body_rows]  # the run path keeps 100 Hz
+    rows = pose_rows(t, rate_hz)
+    index = [time_column(t[rows])]
     pos = log.body_pos[rows]
     quat = xyzw(log.body_quat[rows])
     for b, name in enumerate(body_names(model)[1:], start=1):

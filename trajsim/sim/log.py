@@ -17,6 +17,22 @@ def body_pose_arrays(steps: int, nbody: int) -> tuple[np.ndarray, np.ndarray]:
     return np.empty((steps, nbody, 3), BODY_POSE_DTYPE), np.empty((steps, nbody, 4), BODY_POSE_DTYPE)
 
 
+POSE_RATE_HZ = 100.0
+"""Rate at which the run path keeps body poses (`simulate(pose_rate_hz=)`): the recording's
+default pose rate, since body poses are kept for the 3D view only (the viewer animates at display
+rate); at 1 kHz every pose would cost 7 x nbody float32 per step (~340 B for a Panda)."""
+
+
+def kept_pose_rows(n: int, h: float, rate_hz: float | None) -> np.ndarray:
+    """The rows of an `n`-row log at step `h` whose body poses are kept: every one for None, else
+    every stride-th at about `rate_hz` and the last (as the recording thins them, `pose_rows`)."""
+    if rate_hz is None:
+        return np.arange(n)
+    stride = max(1, int(np.floor(1.0 / (rate_hz * h) + 1e-9)))
+    rows = np.arange(0, n, stride)
+    return rows if rows[-1] == n - 1 else np.append(rows, n - 1)
+
+
 def reference_rows(
     ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None, generator, n: int, dof: int, h: float
 ) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray]:
@@ -56,9 +72,9 @@ class SimLog:
         tau: torque applied on the MOTOR side after saturation, lag and delay (T, dof) in N m.
         ee_pos: end-effector site position (T, 3) in m, world frame.
         ee_quat: end-effector site orientation (T, 4), unit (w, x, y, z).
-        body_pos: every body's world position (T, nbody, 3), for recordings; float32
-            (`BODY_POSE_DTYPE`).
-        body_quat: every body's world orientation (T, nbody, 4), (w, x, y, z); float32.
+        body_pos: every body's world position (P, nbody, 3) at the rows `body_rows`, for
+            recordings; float32 (`BODY_POSE_DTYPE`).
+        body_quat: every body's world orientation (P, nbody, 4), (w, x, y, z); float32.
         diverged_at: simulated time (s) at which MuJoCo reported instability,
             or None; the log is truncated there.
         divergence: MuJoCo's warning text when it diverged, else None.
@@ -67,6 +83,8 @@ class SimLog:
             the motor hinge of an elastic joint (deflection = q - q_motor). `simulate` of a
             rigid arm gives the very arrays `q` and `qd`; None (a log built by hand) means
             the same: a rigid arm, motor and link one.
+        body_rows: the rows of `t` the body poses are at (P,), increasing; None: every row
+            (P = T). The run path keeps them at `POSE_RATE_HZ` (`kept_pose_rows`).
     """
 
     t: np.ndarray
@@ -86,6 +104,7 @@ class SimLog:
     wall_time_s: float
     q_motor: np.ndarray | None = None
     qd_motor: np.ndarray | None = None
+    body_rows: np.ndarray | None = None
 
     @property
     def steps(self) -> int:

@@ -230,11 +230,13 @@ def run_rollout(
     *,
     index: PlantIndex | None = None,
     init: Callable[[mujoco.MjData], None] | None = None,
+    body_rows: np.ndarray | None = None,
 ) -> dict:
     """Roll the plant (the variant, maybe with payload) out under the open-loop controls.
 
     With a realistic plant, `index` says where its motor and deflection hinges are and `init`
     sets the initial state (called at the rollout's start time, so a delay line is primed there).
+    `body_rows`: the steps whose body poses are kept (None: all).
     Returns the log arrays (rows valid up to `rows`), the divergence row or None and text.
     """
     n = q_ref.shape[0]
@@ -252,7 +254,7 @@ def run_rollout(
     text = divergence_text(data)
     div_k = None if text is None else _diverged_row(t_after, h)
     rows = n if div_k is None else div_k
-    body_pos, body_quat = _body_poses(variant, sens, plant.nbody)
+    body_pos, body_quat = _body_poses(variant, sens if body_rows is None else sens[body_rows], plant.nbody)
     if index is None:
         da = robot.dof_adr
         q, qd, qd_all = qpos[:n, robot.qpos_adr], qvel[:n, da], qvel[:, da]

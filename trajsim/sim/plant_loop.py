@@ -66,6 +66,7 @@ def plant_loop(
     h: float,
     seed: int,
     ff: np.ndarray | None,
+    body_rows: np.ndarray,
 ) -> dict:
     """Run `n` steps of the plant under the controller; the log dict `simulate` packs.
 
@@ -90,7 +91,8 @@ def plant_loop(
     hold, rate = control_hold(plant, h)
     friction = gaz_friction_fn(plant.identified) if plant.friction == "identified" else None
     link_side = plant.link_sensing and elastic
-    log = _log_rows(n, model, dof)
+    log = _log_rows(n, model, dof, body_rows.size)
+    pose_at, j = [*body_rows.tolist(), n], 0  # the next row whose poses are kept (n: none left)
     lqpos, lqvel, lqacc, ee_mat = log.pop("qpos"), log.pop("qvel"), log.pop("qacc"), log.pop("ee_mat")
     ltau, lee, lbp, lbq = log["tau"], log["ee_pos"], log["body_pos"], log["body_quat"]
     qs_buf, qds_buf, delta = np.empty(dof), np.empty(dof), np.empty(dof)
@@ -185,8 +187,10 @@ def plant_loop(
         ltau[k] = frc_act[md]
         lee[k] = site_xpos[sid]
         ee_mat[k] = site_xmat[sid]
-        lbp[k] = xpos
-        lbq[k] = xquat
+        if k == pose_at[j]:
+            lbp[j] = xpos
+            lbq[j] = xquat
+            j += 1
     log["q"], log["qd"] = index.link(lqpos, lqvel)
     log["qdd"] = index.link(lqpos, lqacc)[1]
     log["q_motor"], log["qd_motor"] = lqpos[:, mq], lqvel[:, md]
@@ -203,10 +207,10 @@ def control_hold(plant: PlantConfig, h: float) -> tuple[int, float | None]:
     return hold, rate
 
 
-def _log_rows(n: int, model: mujoco.MjModel, dof: int) -> dict[str, np.ndarray]:
+def _log_rows(n: int, model: mujoco.MjModel, dof: int, poses: int) -> dict[str, np.ndarray]:
     """The loop's empty log rows. Whole qpos / qvel / qacc rows are logged (one copy each) and
     split into link and motor side after the loop, vectorised; `ee_mat` becomes quaternions."""
     log = {"qpos": np.empty((n, model.nq)), "qvel": np.empty((n, model.nv)), "qacc": np.empty((n, model.nv))}
     log.update(tau=np.empty((n, dof)), ee_pos=np.empty((n, 3)), ee_mat=np.empty((n, 9)))
-    log["body_pos"], log["body_quat"] = body_pose_arrays(n, model.nbody)
+    log["body_pos"], log["body_quat"] = body_pose_arrays(poses, model.nbody)
     return log

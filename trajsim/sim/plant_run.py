@@ -56,8 +56,9 @@ def run_plant(
     h: float,
     plant: PlantConfig,
     seed: int,
+    body_rows: np.ndarray,
 ) -> dict:
-    """The log dict of one run on `plant` (see `trajsim.sim.simulate`)."""
+    """The log dict of one run on `plant` (see `trajsim.sim.simulate`); body poses at `body_rows`."""
     bad = check_plant_controller(plant, controller.kind)
     if bad is not None:
         raise ValueError(f"`plant.{bad}` cannot be applied under {controller.kind}: use computed_torque")
@@ -85,11 +86,21 @@ def run_plant(
             prime_actuators(model, data, first)
 
         out = run_rollout(
-            variant, model, robot, ff, ref[0], xfrc, ref[0][0], ref[1][0], index=index, init=init
+            variant,
+            model,
+            robot,
+            ff,
+            ref[0],
+            xfrc,
+            ref[0][0],
+            ref[1][0],
+            index=index,
+            init=init,
+            body_rows=body_rows,
         )
         out["q_ref"], out["qd_ref"], out["qdd_ref"] = ref
         return out
     pids = variant.pids if variant is not None else None
     return plant_loop(
-        robot, model, nominal, index, plant, controller, pids, ref, reference, xfrc, n, h, seed, ff
+        robot, model, nominal, index, plant, controller, pids, ref, reference, xfrc, n, h, seed, ff, body_rows
     )

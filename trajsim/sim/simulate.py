@@ -23,7 +23,7 @@ from trajsim.plant_config import PlantConfig
 from trajsim.sim.controllers import ControllerConfig, motor_ids
 from trajsim.sim.disturbances import Disturbance, Payload, Push, add_payloads, check_bodies, push_schedule
 from trajsim.sim.dynamics import contiguous_index
-from trajsim.sim.log import SimLog, body_pose_arrays, ee_quaternions, reference_rows
+from trajsim.sim.log import SimLog, body_pose_arrays, ee_quaternions, kept_pose_rows, reference_rows
 from trajsim.sim.pid_rollout import BAD_STATE, divergence_text, feedforward, pid_variant, run_rollout
 from trajsim.sim.plant_run import run_plant
 from trajsim.sim.robot import Robot
@@ -48,6 +48,7 @@ def simulate(
     timestep_s: float | None = None,
     plant: PlantConfig | None = None,
     seed: int = 0,
+    pose_rate_hz: float | None = None,
 ) -> SimLog:
     """Simulate `robot` tracking `reference` for `duration_s` seconds (reference + settle).
 
@@ -55,7 +56,8 @@ def simulate(
     the model's ctrlrange / actuatorfrcrange, and the log holds the torque MuJoCo applied.
     A run MuJoCo finds unstable comes back truncated with `diverged_at`; it never raises.
     `plant` (None: the ideal rigid arm, exactly as without it) makes the arm realistic
-    (`trajsim.sim.plant_run`); `seed` seeds its measurement noise.
+    (`trajsim.sim.plant_run`); `seed` seeds its measurement noise. `pose_rate_hz` keeps the
+    body poses (for recordings only) at about that rate (`kept_pose_rows`); None: every step.
 
     Raises:
         ValueError: bad duration, timestep, reference dof, gains or disturbance body.
@@ -76,16 +78,24 @@ def simulate(
     kd = controller.gains(robot.dof)[1]
     n = round(duration_s / h) + 1
     times = np.arange(n) * h
+    body_rows = kept_pose_rows(n, h, pose_rate_hz)
 
     nominal = _with_timestep(robot.model, h)
     if plant is not None:
         if online:
             reference.reset()
-        out = run_plant(robot, nominal, controller, reference, disturbances, n, h, plant, seed)
+        out = run_plant(robot, nominal, controller, reference, disturbances, n, h, plant, seed, body_rows)
     else:
-        out = _run_ideal(robot, nominal, controller, reference, disturbances, n, h, kd, online, times)
+        out = _run_ideal(
+            robot, nominal, controller, reference, disturbances, n, h, kd, online, times, body_rows
+        )
     rows = out["rows"]
-    log = {k: np.ascontiguousarray(v[:rows]) for k, v in out.items() if isinstance(v, np.ndarray)}
+    poses = int(np.searchsorted(body_rows, rows))  # the kept rows before the log ends
+    log = {
+        k: np.ascontiguousarray(v[: poses if k in ("body_pos", "body_quat") else rows])
+        for k, v in out.items()
+        if isinstance(v, np.ndarray)
+    }
     if "q_motor" not in log:  # a rigid arm: motor and link side are one
         log["q_motor"], log["qd_motor"] = log["q"], log["qd"]
     return SimLog(
@@ -94,10 +104,13 @@ def simulate(
         diverged_at=None if out["diverged_k"] is None else float(times[out["diverged_k"]]),
         divergence=out["divergence"],
         wall_time_s=perf_counter() - wall0,
+        body_rows=None if pose_rate_hz is None else body_rows[:poses],
     )
 
 
-def _run_ideal(robot, nominal, controller, reference, disturbances, n, h, kd, online, times) -> dict:
+def _run_ideal(
+    robot, nominal, controller, reference, disturbances, n, h, kd, online, times, body_rows
+) -> dict:
     """The rigid, exactly known arm: the rollout fast path or the per-step loop."""
     pid = controller.kind == "pid_feedforward"
     variant = pid_variant(robot, controller, h) if pid else None
@@ -113,15 +126,16 @@ def _run_ideal(robot, nominal, controller, reference, disturbances, n, h, kd, on
         ref = (s.q, s.qd, s.qdd)
     if pid and not online:
         ff = feedforward(nominal, robot, *ref) + kd * ref[1]
-        out = run_rollout(variant, plant, robot, ff, ref[0], xfrc, ref[0][0], ref[1][0])
+        out = run_rollout(variant, plant, robot, ff, ref[0], xfrc, ref[0][0], ref[1][0], body_rows=body_rows)
         out["q_ref"], out["qd_ref"], out["qdd_ref"] = ref
     else:
-        out = _python_loop(robot, plant, nominal, controller, variant, ref, reference, xfrc, n, h)
+        out = _python_loop(robot, plant, nominal, controller, variant, ref, reference, xfrc, n, h, body_rows)
     return out
 
 
-def _python_loop(robot, plant, nominal, controller, variant, ref, generator, xfrc, n, h) -> dict:
-    """The per-step loop: read state, compute torque, step, log (hoisted, preallocated)."""
+def _python_loop(robot, plant, nominal, controller, variant, ref, generator, xfrc, n, h, body_rows) -> dict:
+    """The per-step loop: read state, compute torque, step, log (hoisted, preallocated); body
+    poses at `body_rows` only."""
     dof, kind = robot.dof, controller.kind
     kp, kd, _ = controller.gains(dof)
     # Slices where addresses are contiguous: basic indexing is several times cheaper per step.
@@ -137,7 +151,8 @@ def _python_loop(robot, plant, nominal, controller, variant, ref, generator, xfr
     data.qvel[da] = qd_ref[0]
     log = {k: np.empty((n, dof)) for k in ("q", "qd", "qdd", "tau")}
     log["ee_pos"], ee_mat = np.empty((n, 3)), np.empty((n, 9))
-    log["body_pos"], log["body_quat"] = body_pose_arrays(n, plant.nbody)
+    log["body_pos"], log["body_quat"] = body_pose_arrays(body_rows.size, plant.nbody)
+    pose_at, j = [*body_rows.tolist(), n], 0  # the next row whose poses are kept (n: none left)
     lq, lqd, lqdd, ltau = log["q"], log["qd"], log["qdd"], log["tau"]
     lee, lbp, lbq = log["ee_pos"], log["body_pos"], log["body_quat"]
     qpos, qvel, qacc, ctrl, frc_act = data.qpos, data.qvel, data.qacc, data.ctrl, data.qfrc_actuator
@@ -188,8 +203,10 @@ def _python_loop(robot, plant, nominal, controller, variant, ref, generator, xfr
         ltau[k] = frc_act[da]
         lee[k] = site_xpos[sid]
         ee_mat[k] = site_xmat[sid]
-        lbp[k] = xpos
-        lbq[k] = xquat
+        if k == pose_at[j]:
+            lbp[j] = xpos
+            lbq[j] = xquat
+            j += 1
     log.update(ee_quat=ee_quaternions(ee_mat, rows), q_ref=q_ref, qd_ref=qd_ref, qdd_ref=qdd_ref)
     log.update(rows=rows, diverged_k=div_k, divergence=divergence_text(data))
     return log
