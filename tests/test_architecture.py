@@ -32,11 +32,11 @@ LAYERS: list[tuple[str, ...]] = [
     ("scenario",),
     ("results",),
     ("pipeline",),  # plan, then run: pipeline.plan needs no MuJoCo (NO_MUJOCO)
+    ("api",),  # the Python API: a facade on the pipeline (what it imports), which the CLI may use
     ("report", "recording"),
     ("bench",),
     ("sweep",),  # trials run on bench's process pool
     ("cli", "__main__"),
-    ("api",),  # the Python API: the same paths as the CLI
 ]
 NO_MUJOCO = ("errors", "trajectory", "rotations", "limits", "task", "robot_spec", "planners", "retime",
              "plant_config", "controller_config", "metrics", "scenario", "pipeline.plan")  # fmt: skip
@@ -130,3 +130,43 @@ def test_the_layers_are_the_package_folders() -> None:
     assert found == set(FOLDERS)
     for folder in FOLDERS:
         layer_of(folder)
+
+
+MAX_FUNCTION_LINES = 60
+"""Longest function body, docstring aside: longer ones are split into named steps."""
+LONG_FUNCTIONS = {
+    # The per-step simulation loops: MjData views and log rows hoisted into locals, every stage
+    # inline, since a Python call per step per stage would cost a share of each ~20-35 us step.
+    "sim/plant_loop.py:plant_loop",
+    "sim/simulate.py:_python_loop",
+    # The quaternion DMP's Heun integration: one loop of scalar algebra kept inline for speed.
+    "planners/dmp/_quat_heun.py:heun_steps",
+    # The double-S root cases, one case analysis: left to the double_s speed work rewriting it.
+    "planners/double_s/_poly.py:candidate_roots",
+    # argparse declarations, one block per verb: a flat list reads as the CLI's reference.
+    "cli.py:build_parser",
+}
+
+
+def _body_lines(node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+    first = node.body[0]
+    doc = (
+        isinstance(first, ast.Expr)
+        and isinstance(first.value, ast.Constant)
+        and isinstance(first.value.value, str)
+    )
+    return node.end_lineno - node.lineno + 1 - (first.end_lineno - first.lineno + 1 if doc else 0)
+
+
+def test_no_function_is_longer_than_the_limit_without_a_reason() -> None:
+    found = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (
+                isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef)
+                and _body_lines(node) > MAX_FUNCTION_LINES
+            ):
+                found[f"{path.relative_to(PACKAGE)}:{node.name}"] = _body_lines(node)
+    unexplained = {name: n for name, n in found.items() if name not in LONG_FUNCTIONS}
+    assert not unexplained, f"split into named steps, or give a reason in LONG_FUNCTIONS: {unexplained}"
+    assert set(LONG_FUNCTIONS) <= set(found), f"no longer long: {set(LONG_FUNCTIONS) - set(found)}"
