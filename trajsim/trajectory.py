@@ -221,6 +221,17 @@ class PiecewisePolynomial:
         d = [np.where(inside, pp(tc, k), 0.0) for k in (1, 2, 3)]
         return Sample(t, pp(tc), d[0], d[1], d[2])
 
+    def derivatives(self, t: ArrayLike, orders: tuple[int, ...]) -> list[np.ndarray]:
+        """The derivatives `orders` (0 = position ... 3 = jerk) alone at times `t`, each exactly as
+        `sample(t)` gives it: for a caller that keeps some, without the others' (T, dof) arrays."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        pp = self._pp
+        if t.size and t.min() >= self._t0 and t.max() <= self._t1:
+            return [pp(t, k) if k else pp(t) for k in orders]
+        tc = np.clip(t, self._t0, self._t1)
+        inside = ((t >= self._t0) & (t <= self._t1))[:, None]
+        return [np.where(inside, pp(tc, k), 0.0) if k else pp(tc) for k in orders]
+
     def __call__(self, t: ArrayLike) -> np.ndarray:
         """Position only at times `t` (clamped to the domain)."""
         return self._pp(np.clip(np.asarray(t, dtype=float), self._t0, self._t1))

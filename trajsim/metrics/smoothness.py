@@ -42,18 +42,26 @@ def with_steps(
     Each exact step (`PiecewisePolynomial.steps`) is placed at its nearest
     sample and divided by that sample's spacing, so the values depend on the
     rate, as the controller's demand does. Steps below 1e-9 of their scale are
-    rounding of a continuous derivative and are left out.
+    rounding of a continuous derivative and are left out. An array no step changes is returned
+    as given (not copied: a long reference's (T, dof) arrays are kept once).
     """
-    qdd = finite("qdd", qdd, 2).copy()
-    qddd = finite("qddd", qddd, 2).copy()
+    qdd = finite("qdd", qdd, 2)
+    qddd = finite("qddd", qddd, 2)
     t = times(t, qddd.shape[0])
     if t.size < 2:
         return qdd, qddd
     st = np.atleast_1d(np.asarray(step_times, dtype=float))
     spacing = sample_spacing(t)
+    own_qdd = own_qddd = False
     for order, jumps in ((1, velocity_steps), (2, acceleration_steps)):
         dv = np.asarray(jumps, dtype=float).reshape(st.size, qddd.shape[1])
         keep = np.max(np.abs(dv), axis=1) > 1e-9 * max(1.0, float(np.max(np.abs(dv), initial=0.0)))
+        if not keep.any():
+            continue
+        if order == 1 and not own_qdd:
+            qdd, own_qdd = qdd.copy(), True
+        if not own_qddd:
+            qddd, own_qddd = qddd.copy(), True
         k = np.clip(np.searchsorted(t, st[keep]), 0, t.size - 1)
         k = np.where((k > 0) & (np.abs(t[k - 1] - st[keep]) < np.abs(t[k] - st[keep])), k - 1, k)
         dt = spacing[k, None]

@@ -81,7 +81,9 @@ def violations(
     # An excess within ROUNDING_SLACK of the bound's size is floating-point rounding of a
     # profile that touches its limit exactly (time-optimal planners do), not a violation.
     slack = ROUNDING_SLACK * np.where(np.isfinite(sc), sc, 0.0)
-    excess = np.maximum(np.maximum(x - hi, lo - x), 0.0)
+    excess = x - hi  # in place from here: a long log's (T, dof) temporaries are its largest
+    np.maximum(excess, lo - x, out=excess)
+    np.maximum(excess, 0.0, out=excess)
     over = np.any(excess > slack, axis=1)
     worst = excess.max(axis=0)
     for name, ext, sign in (("exact_lower", exact_lower, -1.0), ("exact_upper", exact_upper, 1.0)):

@@ -99,6 +99,8 @@ def _measured_reference(reference: Trajectory | None, log) -> Sample:
     (`simulate` sampled it there): they are shared, not sampled and kept a second time, so a
     run keeps 3 x dof floats less per step; only the jerk is new.
     """
+    if isinstance(reference, PiecewisePolynomial):  # the jerk alone: no (T, dof) arrays dropped
+        return Sample(log.t, log.q_ref, log.qd_ref, log.qdd_ref, reference.derivatives(log.t, (3,))[0])
     if reference is not None:
         return Sample(log.t, log.q_ref, log.qd_ref, log.qdd_ref, reference.sample(log.t).qddd)
     # Differenced as the simulation's jerk is, so that the two compare like for like.

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from trajsim.trajectory import PiecewisePolynomial
+
 BODY_POSE_DTYPE = np.float32
 """Body poses are logged for the recording only, which Rerun stores as float32 (`Vec3D`,
 `Quaternion`): float64 would double the largest arrays of a run (7 x nbody floats per step)
@@ -31,6 +33,16 @@ def kept_pose_rows(n: int, h: float, rate_hz: float | None) -> np.ndarray:
     stride = max(1, int(np.floor(1.0 / (rate_hz * h) + 1e-9)))
     rows = np.arange(0, n, stride)
     return rows if rows[-1] == n - 1 else np.append(rows, n - 1)
+
+
+def reference_samples(reference, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(q, qd, qdd) of a `Trajectory` at `times`: what a loop tracks (no jerk computed and
+    dropped for a `PiecewisePolynomial`, whose `derivatives` gives the same values)."""
+    if isinstance(reference, PiecewisePolynomial):
+        q, qd, qdd = reference.derivatives(times, (0, 1, 2))
+        return q, qd, qdd
+    s = reference.sample(times)
+    return s.q, s.qd, s.qdd
 
 
 def reference_rows(

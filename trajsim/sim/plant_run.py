@@ -18,6 +18,7 @@ import numpy as np
 from trajsim.plant_config import PlantConfig
 from trajsim.sim.controllers import ControllerConfig
 from trajsim.sim.disturbances import Disturbance, Payload, Push, add_payloads, push_schedule
+from trajsim.sim.log import reference_samples
 from trajsim.sim.pid_rollout import feedforward, pid_variant, run_rollout
 from trajsim.sim.plant import plant_index, plant_model, prime_actuators, set_initial_state
 from trajsim.sim.plant_loop import plant_loop
@@ -72,9 +73,7 @@ def run_plant(
     online = not isinstance(reference, Trajectory)
     ref = None
     if not online:
-        times = np.arange(n) * h
-        s = reference.sample(times)
-        ref = (s.q, s.qd, s.qdd)
+        ref = reference_samples(reference, np.arange(n) * h)
     ff = feedforward(nominal, robot, *ref) + kd * ref[1] if pid and not online else None
     if pid and not online and not plant.per_step:
         first = np.zeros(model.nu)

@@ -23,7 +23,14 @@ from trajsim.plant_config import PlantConfig
 from trajsim.sim.controllers import ControllerConfig, motor_ids
 from trajsim.sim.disturbances import Disturbance, Payload, Push, add_payloads, check_bodies, push_schedule
 from trajsim.sim.dynamics import contiguous_index
-from trajsim.sim.log import SimLog, body_pose_arrays, ee_quaternions, kept_pose_rows, reference_rows
+from trajsim.sim.log import (
+    SimLog,
+    body_pose_arrays,
+    ee_quaternions,
+    kept_pose_rows,
+    reference_rows,
+    reference_samples,
+)
 from trajsim.sim.pid_rollout import BAD_STATE, divergence_text, feedforward, pid_variant, run_rollout
 from trajsim.sim.plant_run import run_plant
 from trajsim.sim.robot import Robot
@@ -122,8 +129,7 @@ def _run_ideal(
         reference.reset()
         ref = None
     else:
-        s = reference.sample(times)
-        ref = (s.q, s.qd, s.qdd)
+        ref = reference_samples(reference, times)
     if pid and not online:
         ff = feedforward(nominal, robot, *ref) + kd * ref[1]
         out = run_rollout(variant, plant, robot, ff, ref[0], xfrc, ref[0][0], ref[1][0], body_rows=body_rows)
