@@ -5,7 +5,9 @@ fresh processes: peak RSS with one planner for a short and a long run gives the 
 footprint of a step (kept + transient); the long run with four planners against one gives
 what each further planner keeps per step; and the same four with `--rrd`. Target: <= 1 KB
 per step per planner for 7 DOF (it was ~1.4 KB, ~1.7 KB with a recording: float64 body poses,
-the reference sampled and kept twice). The bytes a `PlannerResult` holds are counted exactly
+the reference sampled and kept twice; then 900 B kept and a 1.65 KB peak, SPARC's 16x padded FFT
+the largest transient; now body poses are kept at the recording's 100 Hz and SPARC's spectrum is
+computed by residues: ~620 B kept, a ~0.9 KB peak). The bytes a `PlannerResult` holds are counted exactly
 too, in this process, array by array.
 """
 
