@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 from trajsim import __version__
 from trajsim.bench.gates import baseline_coverage, baseline_failures, parse_tolerances
 from trajsim.bench.pool import Worker, run_tasks, set_headless_gl
-from trajsim.errors import ExitCode, TrajsimError, one_line
+from trajsim.errors import ExitCode, ScenarioError, TrajsimError, one_line
 from trajsim.report import clean, write_json
 from trajsim.results import Status
 
@@ -27,6 +27,7 @@ if TYPE_CHECKING:  # for hints only: the workers import these where they use the
     from trajsim.results import ScenarioResult
     from trajsim.scenario.parse import Scenario
     from trajsim.sim.robot import Robot
+
 
 def find_scenarios(paths: Sequence[str]) -> list[Path]:
     """Scenario files named directly or found (*.toml) in the named folders, in order."""
@@ -40,13 +41,20 @@ def find_scenarios(paths: Sequence[str]) -> list[Path]:
 
 
 def bench_one(
-    path: str, out_dir: str, figures: bool, keys: dict[str, str], recordings: bool | str = False
+    path: str,
+    out_dir: str,
+    figures: bool,
+    keys: dict[str, str],
+    recordings: bool | str = False,
+    live_url: str | None = None,
 ) -> dict[str, Any]:
     """Run one scenario in a worker: its JSON entry, Markdown table, figure and recording paths.
 
     `keys` maps each path to its key in results.json, which names its folder of
     figures and its recording (`<key>/<key>.rrd`, with `recordings`; `recordings="viewer"`
     also screenshots and checks every tab of it in the web viewer, `<key>/viewer/`).
+    `live_url`: also stream the recording to the Rerun viewer there (`--connect`,
+    `--serve`, `--spawn`), as its own recording, each planner as it finishes.
     """
     from trajsim.pipeline.run import run_scenario
     from trajsim.report import format_markdown, to_json
@@ -57,8 +65,10 @@ def bench_one(
     recorded: dict[str, str] = {}
     try:
         scenario = load_scenario(path)
-        if recordings:
-            robot, result, recorded = _run_recorded(scenario, Path(out_dir), key, recordings == "viewer")
+        if recordings or live_url:
+            robot, result, recorded = _run_recorded(
+                scenario, Path(out_dir), key, recordings == "viewer", live_url, file=bool(recordings)
+            )
         else:
             robot, result = run_scenario(scenario)
     except TrajsimError as exc:
@@ -76,13 +86,20 @@ def bench_one(
 
 
 def _run_recorded(
-    scenario: Scenario, out: Path, key: str, viewer: bool = False
+    scenario: Scenario,
+    out: Path,
+    key: str,
+    viewer: bool = False,
+    live_url: str | None = None,
+    file: bool = True,
 ) -> tuple[Robot, ScenarioResult, dict[str, Any]]:
-    """Run `scenario`, logging each planner to `out/<key>/<key>.rrd` as it finishes (as `trajsim run --rrd`).
+    """Run `scenario`, logging each planner to `out/<key>/<key>.rrd` (with `file`) and/or to the
+    viewer at `live_url` as it finishes (as `trajsim run --rrd` / `--connect`).
 
     A recording that fails costs the recording only (`GuardedRecording`): no file, and the
     entry's `recording_error` says why (the bench then fails on it); else `recording` holds
-    the file's path relative to `out`.
+    the file's path relative to `out`. Each scenario is its own Rerun application
+    (`trajsim-<key>`), so that a viewer showing several keeps each one's layout.
     """
     from trajsim.pipeline.run import run_scenario
     from trajsim.pipeline.validate import load_scenario_robot
@@ -91,23 +108,36 @@ def _run_recorded(
 
     robot = load_scenario_robot(scenario)
     relative = f"{key}/{key}.rrd"
-    (out / key).mkdir(parents=True, exist_ok=True)
+    if file:
+        (out / key).mkdir(parents=True, exist_ok=True)
     labels = [p.name for p in scenario.planners]
+    live = None
+    if live_url is not None:
+        import rerun as rr
+
+        live = rr.GrpcSink(live_url)
     with GuardedRecording.open(
-        out / relative, scenario_name=scenario.name, robot=robot, scenario_text=scenario.text, labels=labels
-    ) as recording:
+        out / relative if file else None, scenario_name=scenario.name, robot=robot,
+        scenario_text=scenario.text, labels=labels, live=live, application_id=_application_id(key),
+    ) as recording:  # fmt: skip
         _, result = run_scenario(scenario, on_result=lambda _, r: recording.add(r), robot=robot)
         if result.planners:
             recording.close(format_markdown(result))
+    where = relative if file else f"{live_url} ({key})"
     if recording.error is not None:
-        return robot, result, {"recording_error": f"{relative}: {recording.error}"}
-    if not recording.written or recording.recording is None:
+        return robot, result, {"recording_error": f"{where}: {recording.error}"}
+    if not file or not recording.written or recording.recording is None:
         return robot, result, {}
     if not viewer:
         return robot, result, {"recording": relative}
     drawn = sum(1 for r in result.planners.values() if r.log is not None and r.log.steps > 0)
     screens = _viewer_screens(out, key, recording.recording.tabs, drawn)
     return robot, result, {"recording": relative, **screens}
+
+
+def _application_id(key: str) -> str:
+    """`trajsim-<key>` in the characters Rerun takes in an application id (letters, digits, `-_`)."""
+    return "trajsim-" + "".join(c if c.isascii() and (c.isalnum() or c in "-_") else "_" for c in key)
 
 
 def _viewer_screens(out: Path, key: str, tabs: list, planners: int) -> dict[str, Any]:
@@ -313,6 +343,20 @@ def _gate(
     return failures, coverage
 
 
+def _open_live(mode: str | None, url: str | None, out: Path):
+    """The viewer every worker streams to (None without `mode`); one that cannot be had is bad input."""
+    if mode is None:
+        return None
+    from trajsim.recording.live import open_live
+
+    try:
+        viewer = open_live(mode, url, workers=True, title=f"trajsim bench {out}")
+    except ValueError as exc:
+        raise ScenarioError("trajsim bench", f"--{mode}", str(exc)) from None
+    print(viewer.announce("bench"), file=sys.stderr, flush=True)
+    return viewer
+
+
 def run_bench(
     paths: Sequence[str],
     *,
@@ -323,6 +367,8 @@ def run_bench(
     figures: bool = True,
     recordings: bool | str = False,
     worker: Worker = bench_one,
+    live: str | None = None,
+    connect: str | None = None,
 ) -> int:
     """Run the suite; exit code 0 clean, 1 on a failed gate, crash or recording, 2 on bad input,
     130 interrupted.
@@ -330,6 +376,9 @@ def run_bench(
     Args:
         recordings: also write each scenario's Rerun recording, `out_dir/<key>/<key>.rrd`;
             "viewer": and screenshot and check its tabs in the web viewer, `out_dir/<key>/viewer/`.
+        live: "connect", "serve" or "spawn": stream every scenario's recording, from its
+            worker, to one Rerun viewer (`trajsim.recording.live`; `connect` is the URL of
+            "connect"); "serve" keeps serving after the suite until Ctrl-C.
         worker: what each worker process runs per scenario,
             `worker(path, out_dir, figures, keys, recordings)`; a module-level function.
             Tests pass one that crashes to check crash handling.
@@ -369,7 +418,9 @@ def run_bench(
             runnable.append(str(f))
         else:
             on_done(str(f), {"path": str(f), "error": error, "wall_time_s": 0.0}, None)
-    interrupted = _run_workers(runnable, worker, (str(out), figures, keys, recordings), jobs, on_done)
+    viewer = _open_live(live, connect, out) if runnable else None
+    args = (str(out), figures, keys, recordings) + (() if viewer is None else (viewer.url,))
+    interrupted = _run_workers(runnable, worker, args, jobs, on_done)
     unfinished = pending() + sorted(crashed)
     failures = _failures(entries, crashed)
     coverage = None
@@ -377,7 +428,8 @@ def run_bench(
         gate_failures, coverage = _gate(base, str(baseline), entries, tolerances)
         failures += gate_failures
     write_outputs(out, entries, unfinished, failures, jobs, time.perf_counter() - start, coverage)
-    return _exit_code(out, entries, unfinished, failures, jobs, time.perf_counter() - start, interrupted)
+    wall_s = time.perf_counter() - start
+    return _exit_code(out, entries, unfinished, failures, jobs, wall_s, interrupted, viewer)
 
 
 def _run_workers(runnable: list[str], worker: Worker, args: tuple, jobs: int, on_done) -> bool:
@@ -401,8 +453,10 @@ def _exit_code(
     jobs: int,
     wall_s: float,
     interrupted: bool,
+    viewer=None,
 ) -> int:
-    """Say what was written and what failed; the exit code (documented at `run_bench`)."""
+    """Say what was written and what failed, hand the live `viewer` the summary (and, serving,
+    wait for Ctrl-C); the exit code (documented at `run_bench`)."""
     for f in failures:
         print(f"FAILED {one_line(f)}", file=sys.stderr)
     print(
@@ -410,6 +464,11 @@ def _exit_code(
         f"({len(entries)} scenario(s), {wall_s:.1f} s, {jobs} job(s))",
         file=sys.stderr,
     )
+    if viewer is not None:
+        viewer.log_summary((out / "summary.md").read_text(encoding="utf-8"))
+        if not interrupted:
+            viewer.wait("bench")  # --serve: until Ctrl-C
+        viewer.close()
     if interrupted:
         print(f"interrupted: did not finish {', '.join(unfinished) or 'nothing'}", file=sys.stderr)
         return ExitCode.INTERRUPTED
