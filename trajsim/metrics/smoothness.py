@@ -42,18 +42,26 @@ def with_steps(
     Each exact step (`PiecewisePolynomial.steps`) is placed at its nearest
     sample and divided by that sample's spacing, so the values depend on the
     rate, as the controller's demand does. Steps below 1e-9 of their scale are
-    rounding of a continuous derivative and are left out.
+    rounding of a continuous derivative and are left out. An array no step changes is returned
+    as given (not copied: a long reference's (T, dof) arrays are kept once).
     """
-    qdd = finite("qdd", qdd, 2).copy()
-    qddd = finite("qddd", qddd, 2).copy()
+    qdd = finite("qdd", qdd, 2)
+    qddd = finite("qddd", qddd, 2)
     t = times(t, qddd.shape[0])
     if t.size < 2:
         return qdd, qddd
     st = np.atleast_1d(np.asarray(step_times, dtype=float))
     spacing = sample_spacing(t)
+    own_qdd = own_qddd = False
     for order, jumps in ((1, velocity_steps), (2, acceleration_steps)):
         dv = np.asarray(jumps, dtype=float).reshape(st.size, qddd.shape[1])
         keep = np.max(np.abs(dv), axis=1) > 1e-9 * max(1.0, float(np.max(np.abs(dv), initial=0.0)))
+        if not keep.any():
+            continue
+        if order == 1 and not own_qdd:
+            qdd, own_qdd = qdd.copy(), True
+        if not own_qddd:
+            qddd, own_qddd = qddd.copy(), True
         k = np.clip(np.searchsorted(t, st[keep]), 0, t.size - 1)
         k = np.where((k > 0) & (np.abs(t[k - 1] - st[keep]) < np.abs(t[k] - st[keep])), k - 1, k)
         dt = spacing[k, None]
@@ -223,15 +231,43 @@ def sparc(
     if speed.size < 2 or not np.any(speed):
         return None
     nfft = 2 ** (math.ceil(math.log2(speed.size)) + int(padlevel))
-    spectrum = np.fft.rfft(speed, nfft)
-    keep = min(spectrum.size, math.floor(fc_hz * nfft / fs_hz) + 1)  # the lines f <= fc_hz
+    keep = min(nfft // 2 + 1, math.floor(fc_hz * nfft / fs_hz) + 1)  # the lines f <= fc_hz
+    low, peak = _padded_spectrum(speed, nfft, keep)
     f = np.arange(keep) * (fs_hz / nfft)
-    mag = np.abs(spectrum[:keep]) / np.abs(spectrum).max()
+    mag = low / peak
     above = np.flatnonzero(mag >= amp_th)
     if above.size < 2:
         return None
     f, mag = f[above[0] : above[-1] + 1], mag[above[0] : above[-1] + 1]
     return -float(np.sum(np.hypot(np.diff(f) / (f[-1] - f[0]), np.diff(mag))))
+
+
+def _padded_spectrum(x: np.ndarray, nfft: int, keep: int) -> tuple[np.ndarray, float]:
+    r"""(|X(k)| for k < keep, max over k of |X(k)|) of the `nfft`-point DFT of `x` zero-padded,
+    without the `nfft`-point transform: SPARC pads 16x, and that transform (its padded input,
+    output and magnitudes) was the largest transient of a run, ~290 B per sample.
+
+    With `nfft` = L P, P = :math:`2^{\lceil \log_2 N \rceil}` >= N and line k = L m + r:
+    :math:`X(Lm + r) = \sum_n x_n e^{-2\pi i r n/nfft} e^{-2\pi i m n/P}`, the P-point DFT of
+    `x` turned by r/nfft cycles per sample. So the L residues r are transformed one at a time
+    (P points each), keeping only the lines below `keep` and the running peak: equal to the
+    padded transform up to rounding (relative 1e-15), in ~1/L of its memory.
+    """
+    n = x.size
+    p = 2 ** math.ceil(math.log2(n))
+    if nfft <= p:  # no padding beyond the power of two (or truncation): one transform is small
+        spectrum = np.abs(np.fft.rfft(x, nfft))
+        return spectrum[:keep], float(spectrum.max())
+    lines = nfft // p
+    low = np.empty(keep)
+    peak = 0.0
+    turn = np.arange(n) * (-2.0 * np.pi / nfft)
+    for r in range(lines):
+        part = np.abs(np.fft.fft(x * np.exp(1j * r * turn), p))
+        peak = max(peak, float(part.max()))
+        mine = low[r::lines]  # lines r, r + L, ... below `keep`
+        mine[:] = part[: mine.size]
+    return low, peak
 
 
 def ldlj_speed_profile(speed: Any, fs_hz: float) -> float | None:

@@ -18,6 +18,7 @@ import numpy as np
 from trajsim.plant_config import PlantConfig
 from trajsim.sim.controllers import ControllerConfig
 from trajsim.sim.disturbances import Disturbance, Payload, Push, add_payloads, push_schedule
+from trajsim.sim.log import reference_samples
 from trajsim.sim.pid_rollout import feedforward, pid_variant, run_rollout
 from trajsim.sim.plant import plant_index, plant_model, prime_actuators, set_initial_state
 from trajsim.sim.plant_loop import plant_loop
@@ -56,8 +57,9 @@ def run_plant(
     h: float,
     plant: PlantConfig,
     seed: int,
+    body_rows: np.ndarray,
 ) -> dict:
-    """The log dict of one run on `plant` (see `trajsim.sim.simulate`)."""
+    """The log dict of one run on `plant` (see `trajsim.sim.simulate`); body poses at `body_rows`."""
     bad = check_plant_controller(plant, controller.kind)
     if bad is not None:
         raise ValueError(f"`plant.{bad}` cannot be applied under {controller.kind}: use computed_torque")
@@ -71,9 +73,7 @@ def run_plant(
     online = not isinstance(reference, Trajectory)
     ref = None
     if not online:
-        times = np.arange(n) * h
-        s = reference.sample(times)
-        ref = (s.q, s.qd, s.qdd)
+        ref = reference_samples(reference, np.arange(n) * h)
     ff = feedforward(nominal, robot, *ref) + kd * ref[1] if pid and not online else None
     if pid and not online and not plant.per_step:
         first = np.zeros(model.nu)
@@ -85,11 +85,21 @@ def run_plant(
             prime_actuators(model, data, first)
 
         out = run_rollout(
-            variant, model, robot, ff, ref[0], xfrc, ref[0][0], ref[1][0], index=index, init=init
+            variant,
+            model,
+            robot,
+            ff,
+            ref[0],
+            xfrc,
+            ref[0][0],
+            ref[1][0],
+            index=index,
+            init=init,
+            body_rows=body_rows,
         )
         out["q_ref"], out["qd_ref"], out["qdd_ref"] = ref
         return out
     pids = variant.pids if variant is not None else None
     return plant_loop(
-        robot, model, nominal, index, plant, controller, pids, ref, reference, xfrc, n, h, seed, ff
+        robot, model, nominal, index, plant, controller, pids, ref, reference, xfrc, n, h, seed, ff, body_rows
     )
