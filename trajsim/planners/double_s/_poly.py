@@ -24,6 +24,8 @@ polynomial at a time). The caller polishes every candidate on the true E.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from trajsim.planners.double_s._poly_batch import padd, pmul, quadratic_roots, real_roots
@@ -149,6 +151,23 @@ def _outer_roots(D, v0, vf, vmax, live, bound):
     return fast, rows, xs
 
 
+def ends_distance(v0, vf, vmax):
+    """f(+vmax), f(-vmax) (N, 2) as `candidate_roots` computes them when the caller has none."""
+    return np.stack([_side_sum(s * vmax, v0, vf) for s in (1.0, -1.0)], axis=1)
+
+
+def may_have_roots(D, v0, vf, f_ends):
+    r"""Rows (mask (N,)) where f(x) = D may have a root on :math:`[-v_{max}, v_{max}]`, and `middle_bound`.
+
+    f increases beyond :math:`\max(v_0, v_f, 0)` and below :math:`\min(v_0, v_f, 0)` and is
+    bounded by :math:`w^2 + 2w` between (`middle_bound`), so a root needs
+    :math:`\min(f(-v_{max}), -w^2 - 2w) \le D \le \max(f(v_{max}), w^2 + 2w)` (with slack).
+    """
+    top, bottom = f_ends[:, 0], f_ends[:, 1]
+    mid, slack = middle_bound(v0, vf, f_ends)
+    return (np.maximum(top + slack, mid) >= D) & (np.minimum(bottom - slack, -mid) <= D), mid
+
+
 def candidate_roots(D, v0, vf, vmax, eps: float, c, f_ends=None):
     """Candidate roots x of E as flat arrays (row, x), before polishing.
 
@@ -162,10 +181,8 @@ def candidate_roots(D, v0, vf, vmax, eps: float, c, f_ends=None):
         # motions (they cruise at +-vmax) before any piece is built, and `_outer_roots` most of
         # the others.
         if f_ends is None:
-            f_ends = np.stack([_side_sum(s * vmax, v0, vf) for s in (1.0, -1.0)], axis=1)
-        top, bottom = f_ends[:, 0], f_ends[:, 1]
-        mid, slack = middle_bound(v0, vf, f_ends)
-        live = (np.maximum(top + slack, mid) >= D) & (np.minimum(bottom - slack, -mid) <= D)
+            f_ends = ends_distance(v0, vf, vmax)
+        live, mid = may_have_roots(D, v0, vf, f_ends)
         fast, out_rows, out_x = _outer_roots(D, v0, vf, vmax, live, mid)
         live = np.nonzero(live & ~fast)[0]
         c = np.broadcast_to(c, D.shape)[live]
@@ -242,6 +259,31 @@ def candidate_roots(D, v0, vf, vmax, eps: float, c, f_ends=None):
     return np.concatenate(out_rows), np.concatenate(out_x)
 
 
+_FLOAT_BISECT_ROWS = 8
+"""Up to this many rows `start_roots` bisects in plain floats: its 80 steps cost ~15 numpy calls
+each in arrays, for what is usually one row (the same operations in the same order: the same bits)."""
+
+
+def _bisect_start(p: float, a: float, b: float, dd: float, s0: float, hi: float, sg: float,
+                  steps: int) -> float:
+    """`start_roots`' bisection in u for one row, in floats (`_side_sum` written out, same order)."""
+    lo = 0.0
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        x = p + sg * mid * mid
+        val = 0.0
+        for v in (a, b):
+            d = abs(x - v)
+            val = val + 0.5 * (v + x) * (d + 1.0 if d >= 1.0 else 2.0 * math.sqrt(d))
+        e = val - dd
+        same = (1.0 if e > 0.0 else -1.0 if e < 0.0 else 0.0 if e == 0.0 else math.nan) == s0
+        if same:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
 _START_SPAN = 1e-8
 r"""Relative reach (of 1 + p^2) beyond a branch start p in which `start_roots` bisects.
 
@@ -282,12 +324,17 @@ def start_roots(D, v0, vf, vmax, steps: int = 80):
         if not np.any(ok):
             continue
         p, a, b, dd, s0 = p[ok], a[ok], b[ok], dd[ok], np.sign(at[ok])
-        lo, hi = np.zeros(p.size), np.sqrt(hh[ok])
-        for _ in range(steps):
-            mid = 0.5 * (lo + hi)
-            same = np.sign(_side_sum(p + sg * mid * mid, a, b) - dd) == s0
-            lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
-        u = 0.5 * (lo + hi)
+        hi = np.sqrt(hh[ok])
+        if p.size <= _FLOAT_BISECT_ROWS:
+            cols = (y.tolist() for y in (p, a, b, dd, s0, hi))
+            u = np.array([_bisect_start(*z, sg, steps) for z in zip(*cols, strict=True)])
+        else:
+            lo = np.zeros(p.size)
+            for _ in range(steps):
+                mid = 0.5 * (lo + hi)
+                same = np.sign(_side_sum(p + sg * mid * mid, a, b) - dd) == s0
+                lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+            u = 0.5 * (lo + hi)
         rows.append(near[ok])
         xs.append(p + sg * u * u)
     if not rows:

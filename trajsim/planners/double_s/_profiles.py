@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from trajsim.planners.double_s._poly import candidate_roots, start_roots
+from trajsim.planners.double_s._poly import candidate_roots, ends_distance, may_have_roots, start_roots
 
 _NEWTON_STEPS = 12
 _RESIDUAL_TOL = 1e-11
@@ -134,7 +134,17 @@ def solve_sparse(D, v0, vf, vmax, f_ends=None):
     Most rows of a batch have no root (they cruise at +-vmax); keeping only the others keeps
     every later array narrow. `f_ends` (N, 2) are f(+vmax), f(-vmax) when the caller has them.
     """
+    # Only the rows that may have a root go to the solver (most cruise at +-vmax): it is row by row,
+    # so their roots are the same bits, and its per-row work (`start_roots`, the piece tests) shrinks.
+    if f_ends is None:
+        f_ends = ends_distance(v0, vf, vmax)
+    live = np.nonzero(may_have_roots(D, v0, vf, f_ends)[0])[0]
+    if live.size == 0:
+        return live, np.zeros((0, 0))
+    if live.size < D.size:
+        D, v0, vf, vmax, f_ends = D[live], v0[live], vf[live], vmax[live], f_ends[live]
     rows, xs = _polished(D, v0, vf, vmax, None, f_ends)
+    rows = live[rows]
     if rows.size == 0:
         return rows, np.zeros((0, 0))
     first = np.ones(rows.size, bool)
