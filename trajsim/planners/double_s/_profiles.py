@@ -30,11 +30,15 @@ non-zero boundary velocities), but it holds the extreme displacements.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from trajsim.planners.double_s._poly import candidate_roots, ends_distance, may_have_roots, start_roots
 
 _NEWTON_STEPS = 12
+_FLOAT_NEWTON_ROWS = 4
+"""Once this few candidates are still moving, `_polished` finishes their Newton steps in floats."""
 _RESIDUAL_TOL = 1e-11
 
 
@@ -77,6 +81,35 @@ def _energy(x, v0, vf, eps, c, D, with_scale: bool = True):
     return total, deriv, mag
 
 
+def _newton_float(x: float, v0: float, vf: float, c: float, D: float, eps: float, steps: int) -> float:
+    """`_polished`'s Newton steps on one candidate in floats: `_energy` written out, same operations
+    in the same order (the same bits), without ~25 numpy calls a step for a single straggler."""
+    for _ in range(steps):
+        e, de = c * x - D, c + 0.0
+        for v in (v0, vf):
+            r = x - v
+            d = abs(r)
+            sgn = 1.0 if r > 0.0 else -1.0 if r < 0.0 else 0.0 if r == 0.0 else math.nan
+            if d >= 1.0:
+                t, dt = d + 1.0, 1.0
+            else:
+                t = 2.0 * math.sqrt(d)
+                dm = d if d >= 1e-300 or d != d else 1e-300  # np.maximum(d, 1e-300), NaN kept
+                dt = 1.0 / math.sqrt(dm)
+            m = v + eps * x
+            e = e + 0.5 * m * t
+            de = de + 0.5 * eps * t + 0.5 * m * dt * sgn
+        step = 0.0
+        if abs(de) > 1e-300:
+            q = e / de
+            if math.isfinite(q):
+                step = q
+        x_old, x = x, x - step
+        if not abs(step) > 1e-15 * (1.0 + abs(x_old)):
+            break
+    return x
+
+
 def _polished(D, v0, vf, vmax, T, f_ends):
     """Polished real roots as flat (row, x) pairs, sorted by row then x (see `solve`)."""
     eps, c = (1.0, np.zeros_like(D)) if T is None else (-1.0, np.asarray(T, float))
@@ -93,8 +126,13 @@ def _polished(D, v0, vf, vmax, T, f_ends):
     args = [v0[rows], vf[rows], c[rows], D[rows]]
     active = np.arange(xs.size)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        for _ in range(_NEWTON_STEPS):
+        for it in range(_NEWTON_STEPS):
             if active.size == 0:
+                break
+            if active.size <= _FLOAT_NEWTON_ROWS:  # usually one straggler, for all the steps left
+                cols = [xs[active]] + [a[active] for a in args]
+                for i, z in zip(active.tolist(), zip(*(a.tolist() for a in cols), strict=True), strict=True):
+                    xs[i] = _newton_float(*z, eps, _NEWTON_STEPS - it)
                 break
             xa = xs[active]
             va, vfa, ca, da = (a[active] for a in args)
