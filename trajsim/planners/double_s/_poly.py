@@ -135,10 +135,14 @@ def _outer_roots(D, v0, vf, vmax, live, bound):
     rows, xs = [], []
     for sg in (1.0, -1.0):
         idx = np.nonzero(live & (sg * D > bound))[0]
+        if idx.size == 0:  # empty arrays still cost a numpy call each
+            continue
         a, b, d, vm = v0[idx], vf[idx], D[idx], vmax[idx]
         p = sg * np.maximum(np.maximum(sg * a, sg * b) + 1.0, 0.0)  # max(v0 + 1, vf + 1, 0), mirrored
         ok = (sg * p < vm) & (sg * (d - _side_sum(p, a, b)) >= 0.0)
         idx, a, b, d, vm, p = idx[ok], a[ok], b[ok], d[ok], vm[ok], p[ok]
+        if idx.size == 0:
+            continue
         fast[idx] = True
         sgs = np.full(idx.size, sg)
         ca, cb = _sat_coeffs(a, sgs, 1.0), _sat_coeffs(b, sgs, 1.0)
@@ -314,6 +318,8 @@ def start_roots(D, v0, vf, vmax, steps: int = 80):
     # |f(p +- h) - f(p)| <= h (tau_0 + tau_f + 2 step) / 2 + (|v0| + |vf| + 2 |p| + 2 h) step / 2, doubled
     bound = h * (d + 2.0 + 2.0 * step) + (4.0 * w + 2.0 * h) * step
     near = np.nonzero(np.abs(f_start - D) <= bound)[0]
+    if near.size == 0:  # nearly always
+        return np.zeros(0, int), np.zeros(0)
     rows, xs = [], []
     for sg in (1.0, -1.0):
         a, b, dd, vm, hh = v0[near], vf[near], D[near], vmax[near], h[near]
