@@ -195,9 +195,15 @@ def repaired(wp, vel, gentle, vmax, amax, jmax) -> np.ndarray:
     small-step Panda tasks this shortens the result by 1.6% on average, up to 10%.
     """
     wp = np.asarray(wp, float)
-    times = _segment_times(wp, vel, vmax, amax, jmax)
+    d = np.diff(wp, axis=0)
+    rows = sync_._Rows(d.ravel(), vel[:-1].ravel(), vel[1:].ravel(),
+                       *(np.broadcast_to(x, d.shape).ravel() for x in (vmax, amax, jmax)))
+    synced, (_, _, t_opt) = sync_.sync_durations(rows, d.shape[0])
+    # The batch path's optima are `min_durations`' own (the same root solve): no second solve. The
+    # scalar path's agree only to rounding, so there the batch evaluator is asked, as before.
+    times = _segment_times(wp, vel, vmax, amax, jmax) if rows.scalar() else t_opt.reshape(d.shape)
     slowest = times.max(axis=1)
-    gap = sync_segments(wp, [vel], vmax, amax, jmax)[0] > slowest * (1.0 + 1e-9)
+    gap = synced > slowest * (1.0 + 1e-9)
     out = np.array(vel, float)
     last = wp.shape[0] - 1
     for k in np.nonzero(gap)[0]:
