@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 from trajsim import __version__
 from trajsim.bench.gates import baseline_coverage, baseline_failures, parse_tolerances
 from trajsim.bench.pool import Worker, run_tasks, set_headless_gl
-from trajsim.errors import ExitCode, TrajsimError, one_line
+from trajsim.errors import ExitCode, ScenarioError, TrajsimError, one_line
 from trajsim.report import clean, write_json
 from trajsim.results import Status
 
@@ -27,6 +27,7 @@ if TYPE_CHECKING:  # for hints only: the workers import these where they use the
     from trajsim.results import ScenarioResult
     from trajsim.scenario.parse import Scenario
     from trajsim.sim.robot import Robot
+
 
 def find_scenarios(paths: Sequence[str]) -> list[Path]:
     """Scenario files named directly or found (*.toml) in the named folders, in order."""
@@ -40,13 +41,20 @@ def find_scenarios(paths: Sequence[str]) -> list[Path]:
 
 
 def bench_one(
-    path: str, out_dir: str, figures: bool, keys: dict[str, str], recordings: bool | str = False
+    path: str,
+    out_dir: str,
+    figures: bool,
+    keys: dict[str, str],
+    recordings: bool | str = False,
+    live_url: str | None = None,
 ) -> dict[str, Any]:
     """Run one scenario in a worker: its JSON entry, Markdown table, figure and recording paths.
 
     `keys` maps each path to its key in results.json, which names its folder of
     figures and its recording (`<key>/<key>.rrd`, with `recordings`; `recordings="viewer"`
     also screenshots and checks every tab of it in the web viewer, `<key>/viewer/`).
+    `live_url`: also stream the recording to the Rerun viewer there (`--connect`,
+    `--serve`, `--spawn`), as its own recording, each planner as it finishes.
     """
     from trajsim.pipeline.run import run_scenario
     from trajsim.report import format_markdown, to_json
@@ -57,8 +65,10 @@ def bench_one(
     recorded: dict[str, str] = {}
     try:
         scenario = load_scenario(path)
-        if recordings:
-            robot, result, recorded = _run_recorded(scenario, Path(out_dir), key, recordings == "viewer")
+        if recordings or live_url:
+            robot, result, recorded = _run_recorded(
+                scenario, Path(out_dir), key, recordings == "viewer", live_url, file=bool(recordings)
+            )
         else:
             robot, result = run_scenario(scenario)
     except TrajsimError as exc:
@@ -76,13 +86,20 @@ def bench_one(
 
 
 def _run_recorded(
-    scenario: Scenario, out: Path, key: str, viewer: bool = False
+    scenario: Scenario,
+    out: Path,
+    key: str,
+    viewer: bool = False,
+    live_url: str | None = None,
+    file: bool = True,
 ) -> tuple[Robot, ScenarioResult, dict[str, Any]]:
-    """Run `scenario`, logging each planner to `out/<key>/<key>.rrd` as it finishes (as `trajsim run --rrd`).
+    """Run `scenario`, logging each planner to `out/<key>/<key>.rrd` (with `file`) and/or to the
+    viewer at `live_url` as it finishes (as `trajsim run --rrd` / `--connect`).
 
     A recording that fails costs the recording only (`GuardedRecording`): no file, and the
     entry's `recording_error` says why (the bench then fails on it); else `recording` holds
-    the file's path relative to `out`.
+    the file's path relative to `out`. Each scenario is its own Rerun application
+    (`trajsim-<key>`), so that a viewer showing several keeps each one's layout.
     """
     from trajsim.pipeline.run import run_scenario
     from trajsim.pipeline.validate import load_scenario_robot
@@ -91,23 +108,36 @@ def _run_recorded(
 
     robot = load_scenario_robot(scenario)
     relative = f"{key}/{key}.rrd"
-    (out / key).mkdir(parents=True, exist_ok=True)
+    if file:
+        (out / key).mkdir(parents=True, exist_ok=True)
     labels = [p.name for p in scenario.planners]
+    live = None
+    if live_url is not None:
+        import rerun as rr
+
+        live = rr.GrpcSink(live_url)
     with GuardedRecording.open(
-        out / relative, scenario_name=scenario.name, robot=robot, scenario_text=scenario.text, labels=labels
-    ) as recording:
+        out / relative if file else None, scenario_name=scenario.name, robot=robot,
+        scenario_text=scenario.text, labels=labels, live=live, application_id=_application_id(key),
+    ) as recording:  # fmt: skip
         _, result = run_scenario(scenario, on_result=lambda _, r: recording.add(r), robot=robot)
         if result.planners:
             recording.close(format_markdown(result))
+    where = relative if file else f"{live_url} ({key})"
     if recording.error is not None:
-        return robot, result, {"recording_error": f"{relative}: {recording.error}"}
-    if not recording.written or recording.recording is None:
+        return robot, result, {"recording_error": f"{where}: {recording.error}"}
+    if not file or not recording.written or recording.recording is None:
         return robot, result, {}
     if not viewer:
         return robot, result, {"recording": relative}
     drawn = sum(1 for r in result.planners.values() if r.log is not None and r.log.steps > 0)
     screens = _viewer_screens(out, key, recording.recording.tabs, drawn)
     return robot, result, {"recording": relative, **screens}
+
+
+def _application_id(key: str) -> str:
+    """`trajsim-<key>` in the characters Rerun takes in an application id (letters, digits, `-_`)."""
+    return "trajsim-" + "".join(c if c.isascii() and (c.isalnum() or c in "-_") else "_" for c in key)
 
 
 def _viewer_screens(out: Path, key: str, tabs: list, planners: int) -> dict[str, Any]:
@@ -259,6 +289,74 @@ def _entry_failed(entry: dict[str, Any]) -> bool:
     return "error" in entry or bool(entry.get("failed_expectations"))
 
 
+def _scenario_files(paths: Sequence[str]) -> list[Path]:
+    """The scenario files `paths` name (files, or folders of them); each must exist."""
+    files = find_scenarios(paths)
+    if not files:
+        raise TrajsimError(f"no scenario files found in {', '.join(paths)}")
+    for f in files:
+        if not f.is_file():
+            raise TrajsimError(f"{f}: file not found")
+    return files
+
+
+def _read_baseline(baseline: str, tolerances: dict[str, float]) -> dict[str, Any]:
+    """The `--baseline` results.json, refused up front when unreadable or not bench's layout."""
+    try:
+        base = json.loads(Path(baseline).read_text(encoding="utf-8"))
+        if not isinstance(base, dict):
+            raise ValueError("not a JSON object")
+        baseline_failures(base, {}, tolerances)  # a malformed document fails here, not at the end
+    except (OSError, ValueError) as exc:  # unreadable, or not JSON
+        raise TrajsimError(f"{baseline}: --baseline is not a readable results.json ({exc})") from None
+    except (KeyError, TypeError, AttributeError) as exc:  # JSON, but not what `trajsim bench` writes
+        why = f"not the layout trajsim bench writes: {type(exc).__name__} {exc}"
+        raise TrajsimError(f"{baseline}: --baseline is not a readable results.json ({why})") from None
+    return base
+
+
+def _failures(entries: dict[str, dict[str, Any]], crashed: dict[str, str]) -> list[str]:
+    """One line per thing that failed: bad input, expectations, recordings, viewer, crashes."""
+    failures = []
+    for name, e in sorted(entries.items()):
+        if "error" in e:
+            failures.append(f"{name}: {e['error']}")
+        else:
+            failures += [f"{name}: {f}" for f in e["failed_expectations"]]
+            if "recording_error" in e:
+                failures.append(f"{name}: recording failed: {e['recording_error']}")
+            failures += [f"{name}: viewer: {p}" for p in e.get("viewer_problems", [])]
+    return failures + [f"{name}: did not finish: {why}" for name, why in sorted(crashed.items())]
+
+
+def _gate(
+    base: dict[str, Any], baseline: str, entries: dict[str, dict[str, Any]], tolerances: dict[str, float]
+) -> tuple[list[str], dict[str, Any]]:
+    """(failures, coverage) of this run gated against the baseline document `base`."""
+    measured = {k: clean(v) for k, v in entries.items() if "error" not in v}
+    failures = baseline_failures(base, measured, tolerances)
+    compared, new = baseline_coverage(base, measured)
+    coverage = {"file": baseline, "compared": compared, "not_in_baseline": new}
+    if measured and not compared:  # a gate that compared nothing must not pass
+        failures.append(f"{baseline}: --baseline holds none of this run's scenarios (matched by name)")
+    print(_baseline_line(coverage).replace("`", ""), file=sys.stderr)
+    return failures, coverage
+
+
+def _open_live(mode: str | None, url: str | None, out: Path):
+    """The viewer every worker streams to (None without `mode`); one that cannot be had is bad input."""
+    if mode is None:
+        return None
+    from trajsim.recording.live import open_live
+
+    try:
+        viewer = open_live(mode, url, workers=True, title=f"trajsim bench {out}")
+    except ValueError as exc:
+        raise ScenarioError("trajsim bench", f"--{mode}", str(exc)) from None
+    print(viewer.announce("bench"), file=sys.stderr, flush=True)
+    return viewer
+
+
 def run_bench(
     paths: Sequence[str],
     *,
@@ -269,6 +367,8 @@ def run_bench(
     figures: bool = True,
     recordings: bool | str = False,
     worker: Worker = bench_one,
+    live: str | None = None,
+    connect: str | None = None,
 ) -> int:
     """Run the suite; exit code 0 clean, 1 on a failed gate, crash or recording, 2 on bad input,
     130 interrupted.
@@ -276,29 +376,16 @@ def run_bench(
     Args:
         recordings: also write each scenario's Rerun recording, `out_dir/<key>/<key>.rrd`;
             "viewer": and screenshot and check its tabs in the web viewer, `out_dir/<key>/viewer/`.
+        live: "connect", "serve" or "spawn": stream every scenario's recording, from its
+            worker, to one Rerun viewer (`trajsim.recording.live`; `connect` is the URL of
+            "connect"); "serve" keeps serving after the suite until Ctrl-C.
         worker: what each worker process runs per scenario,
             `worker(path, out_dir, figures, keys, recordings)`; a module-level function.
             Tests pass one that crashes to check crash handling.
     """
-    files = find_scenarios(paths)
-    if not files:
-        raise TrajsimError(f"no scenario files found in {', '.join(paths)}")
-    for f in files:
-        if not f.is_file():
-            raise TrajsimError(f"{f}: file not found")
+    files = _scenario_files(paths)
     tolerances = parse_tolerances(tolerance)
-    base = None
-    if baseline is not None:
-        try:
-            base = json.loads(Path(baseline).read_text(encoding="utf-8"))
-            if not isinstance(base, dict):
-                raise ValueError("not a JSON object")
-            baseline_failures(base, {}, tolerances)  # a malformed document fails here, not at the end
-        except (OSError, ValueError) as exc:  # unreadable, or not JSON
-            raise TrajsimError(f"{baseline}: --baseline is not a readable results.json ({exc})") from None
-        except (KeyError, TypeError, AttributeError) as exc:  # JSON, but not what `trajsim bench` writes
-            why = f"not the layout trajsim bench writes: {type(exc).__name__} {exc}"
-            raise TrajsimError(f"{baseline}: --baseline is not a readable results.json ({why})") from None
+    base = None if baseline is None else _read_baseline(baseline, tolerances)
     jobs = max(1, jobs or os.cpu_count() or 1)
     out = Path(out_dir)
     try:
@@ -331,43 +418,57 @@ def run_bench(
             runnable.append(str(f))
         else:
             on_done(str(f), {"path": str(f), "error": error, "wall_time_s": 0.0}, None)
-    interrupted = False
-    if runnable:
-        set_headless_gl()
-        try:
-            args = (str(out), figures, keys, recordings)
-            run_tasks(runnable, worker, args, jobs, lambda p, e, r: on_done(p, e, r))
-        except KeyboardInterrupt:
-            interrupted = True
-            print(file=sys.stderr)
+    viewer = _open_live(live, connect, out) if runnable else None
+    args = (str(out), figures, keys, recordings) + (() if viewer is None else (viewer.url,))
+    interrupted = _run_workers(runnable, worker, args, jobs, on_done)
     unfinished = pending() + sorted(crashed)
-    failures = []
-    for name, e in sorted(entries.items()):
-        if "error" in e:
-            failures.append(f"{name}: {e['error']}")
-        else:
-            failures += [f"{name}: {f}" for f in e["failed_expectations"]]
-            if "recording_error" in e:
-                failures.append(f"{name}: recording failed: {e['recording_error']}")
-            failures += [f"{name}: viewer: {p}" for p in e.get("viewer_problems", [])]
-    failures += [f"{name}: did not finish: {why}" for name, why in sorted(crashed.items())]
+    failures = _failures(entries, crashed)
     coverage = None
     if base is not None:
-        measured = {k: clean(v) for k, v in entries.items() if "error" not in v}
-        failures += baseline_failures(base, measured, tolerances)
-        compared, new = baseline_coverage(base, measured)
-        coverage = {"file": str(baseline), "compared": compared, "not_in_baseline": new}
-        if measured and not compared:  # a gate that compared nothing must not pass
-            failures.append(f"{baseline}: --baseline holds none of this run's scenarios (matched by name)")
-        print(_baseline_line(coverage).replace("`", ""), file=sys.stderr)
+        gate_failures, coverage = _gate(base, str(baseline), entries, tolerances)
+        failures += gate_failures
     write_outputs(out, entries, unfinished, failures, jobs, time.perf_counter() - start, coverage)
+    wall_s = time.perf_counter() - start
+    return _exit_code(out, entries, unfinished, failures, jobs, wall_s, interrupted, viewer)
+
+
+def _run_workers(runnable: list[str], worker: Worker, args: tuple, jobs: int, on_done) -> bool:
+    """Run `worker` on each scenario path on the pool, `on_done` as each ends; True if interrupted."""
+    if not runnable:
+        return False
+    set_headless_gl()
+    try:
+        run_tasks(runnable, worker, args, jobs, lambda p, e, r: on_done(p, e, r))
+    except KeyboardInterrupt:
+        print(file=sys.stderr)
+        return True
+    return False
+
+
+def _exit_code(
+    out: Path,
+    entries: dict[str, dict[str, Any]],
+    unfinished: list[str],
+    failures: list[str],
+    jobs: int,
+    wall_s: float,
+    interrupted: bool,
+    viewer=None,
+) -> int:
+    """Say what was written and what failed, hand the live `viewer` the summary (and, serving,
+    wait for Ctrl-C); the exit code (documented at `run_bench`)."""
     for f in failures:
         print(f"FAILED {one_line(f)}", file=sys.stderr)
     print(
         f"wrote {out / 'results.json'} and {out / 'summary.md'} "
-        f"({len(entries)} scenario(s), {time.perf_counter() - start:.1f} s, {jobs} job(s))",
+        f"({len(entries)} scenario(s), {wall_s:.1f} s, {jobs} job(s))",
         file=sys.stderr,
     )
+    if viewer is not None:
+        viewer.log_summary((out / "summary.md").read_text(encoding="utf-8"))
+        if not interrupted:
+            viewer.wait("bench")  # --serve: until Ctrl-C
+        viewer.close()
     if interrupted:
         print(f"interrupted: did not finish {', '.join(unfinished) or 'nothing'}", file=sys.stderr)
         return ExitCode.INTERRUPTED

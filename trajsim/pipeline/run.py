@@ -20,9 +20,12 @@ from trajsim.pipeline.plan import Planned, scenario_plant
 from trajsim.pipeline.retime_at_run import TimeScaledPose, retime_at_run
 from trajsim.pipeline.validate import load_scenario_robot, validate
 from trajsim.results import Event, Metrics, PlannerResult, PoseReference, ScenarioResult, Status
+from trajsim.scenario.goal_change import KIND as GOAL_CHANGE
+from trajsim.scenario.goal_change import goal_changes_for
 from trajsim.scenario.parse import Expectation, Scenario
 from trajsim.sim import Payload, Push, Robot, simulate
 from trajsim.sim.dynamics import reference_dynamics
+from trajsim.sim.log import POSE_RATE_HZ
 from trajsim.trajectory import OnlineGenerator, PiecewisePolynomial, Sample, SetsGoal, Trajectory, max_delay_s
 
 _DERIVATIVE_KINDS = ("position", "velocity", "acceleration", "jerk")
@@ -61,7 +64,7 @@ class GoalSchedule:
 
 def _disturbance_events(scenario: Scenario, planned: Planned) -> list[Event]:
     """Timeline events of what disturbs this planner's run: pushes (start and end), payloads,
-    and the goal changes it takes (`_goal_changes`: online planners, the one named if any)."""
+    and the goal changes it takes (`goal_changes_for`)."""
     events = []
     for d in scenario.disturbances:
         p = d.params
@@ -72,8 +75,8 @@ def _disturbance_events(scenario: Scenario, planned: Planned) -> list[Event]:
             events.append(Event(end, "disturbance", f"push on {p['body']} ends"))
         elif d.kind == "payload":
             events.append(Event(0.0, "disturbance", f"payload of {p['mass']} kg on {p['body']}"))
-    for start, goal in _goal_changes(scenario, planned):
-        events.append(Event(start, "goal_change", f"goal -> {np.round(goal, 4).tolist()}"))
+    for start, goal in goal_changes_for(scenario, planned.label, planned.online):
+        events.append(Event(start, GOAL_CHANGE, f"goal -> {np.round(goal, 4).tolist()}"))
     return events
 
 
@@ -89,17 +92,6 @@ def _sim_disturbances(scenario: Scenario) -> list[Any]:
     return out
 
 
-def _goal_changes(scenario: Scenario, planned: Planned) -> list[tuple[float, np.ndarray]]:
-    """The goal changes meant for this planner: online ones only (sizes were checked with the robot)."""
-    if not planned.online:
-        return []
-    return [
-        (float(d.params["start"]), d.params["goal"])
-        for d in scenario.disturbances
-        if d.kind == "goal_change" and d.params.get("planner", planned.label) == planned.label
-    ]
-
-
 def _measured_reference(reference: Trajectory | None, log) -> Sample:
     """The joint reference at the log's times: exact for trajectories, as fed for online ones.
 
@@ -107,6 +99,8 @@ def _measured_reference(reference: Trajectory | None, log) -> Sample:
     (`simulate` sampled it there): they are shared, not sampled and kept a second time, so a
     run keeps 3 x dof floats less per step; only the jerk is new.
     """
+    if isinstance(reference, PiecewisePolynomial):  # the jerk alone: no (T, dof) arrays dropped
+        return Sample(log.t, log.q_ref, log.qd_ref, log.qdd_ref, reference.derivatives(log.t, (3,))[0])
     if reference is not None:
         return Sample(log.t, log.q_ref, log.qd_ref, log.qdd_ref, reference.sample(log.t).qddd)
     # Differenced as the simulation's jerk is, so that the two compare like for like.
@@ -116,67 +110,14 @@ def _measured_reference(reference: Trajectory | None, log) -> Sample:
 def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerResult:
     """Simulate and measure one planned reference; never raises for a run that goes wrong.
 
-    Simulated time: the nominal duration + settle, plus, for an online generator, its
-    ``max_delay_s`` (0 when it has none): a generator that may wait (a DMP with phase
-    stopping) still gets the whole settle after its delayed end. The sim loop is
-    fixed-length and knows nothing of planners, so the delay is declared up front
-    rather than detected. ``duration_s`` in the metrics stays the nominal duration.
+    Three steps: the joint reference (`_joint_reference`: IK, retiming at run), the simulation
+    (`_simulate`), the measurement (`_measure`). A failure in the first two is a failed result.
     """
     events = _disturbance_events(scenario, planned)
     label, kind = planned.label, planned.config.kind
-    planning_ms = planned.planning_time_ms
-    pose_traj = None
     try:
-        reference = planned.reference
-        if planned.spec.space == "cartesian":
-            from trajsim.ik.solve import solve_ik
-
-            pose_traj = reference
-            site = scenario.task.site or robot.ee_site
-            start = time.perf_counter()
-            ik = solve_ik(
-                robot.model,
-                site,
-                pose_traj,
-                robot.home,
-                planned.limits,
-                scenario.sim.timestep_s,
-                planned.ik,
-                joint_qpos_adr=robot.qpos_adr,
-                joint_dof_adr=robot.dof_adr,
-                duration_s=pose_traj.duration + scenario.sim.settle_s,  # IK runs through the settle too
-            )
-            planning_ms += (time.perf_counter() - start) * 1e3
-            if ik.infeasible_steps:
-                events.append(
-                    Event(0.0, "ik", f"{ik.infeasible_steps} IK steps infeasible: closest step taken")
-                )
-            reference = ik.trajectory
-        if planned.config.retime and (pose_traj is not None or "torque" in planned.config.retime):
-            start = time.perf_counter()
-            reference, factor = retime_at_run(robot, reference, planned.limits, planned.config.retime,
-                                              scenario.sim.timestep_s, cartesian=pose_traj is not None)
-            planning_ms += (time.perf_counter() - start) * 1e3
-            if pose_traj is not None and factor != 1.0:
-                pose_traj = TimeScaledPose(pose_traj, factor)
-        delay_s = max_delay_s(reference)  # 0 for all but an online generator that may wait
-        changes = _goal_changes(scenario, planned)
-        if changes:
-            reference = GoalSchedule(reference, changes)
-        elif isinstance(reference, OnlineGenerator) and not isinstance(reference, Trajectory):
-            reference.reset()
-        controller = scenario.controller  # built, and checked, by the parser
-        nominal_s = (pose_traj if pose_traj is not None else reference).duration
-        log = simulate(
-            robot,
-            reference,
-            controller,
-            duration_s=nominal_s + delay_s + scenario.sim.settle_s,
-            disturbances=_sim_disturbances(scenario),
-            timestep_s=scenario.sim.timestep_s,
-            plant=scenario_plant(scenario, robot.spec),
-            seed=scenario.seed,
-        )
+        reference, pose_traj, planning_ms = _joint_reference(scenario, robot, planned, events)
+        reference, log, nominal_s = _simulate(scenario, robot, planned, reference, pose_traj)
     except Exception as exc:  # a failed run is a result: report it, keep the others
         return PlannerResult(label, kind, Status.FAILED, f"{type(exc).__name__}: {exc}", events=tuple(events))
     if log.steps == 0:  # diverged in its very first step: a result, with nothing to measure
@@ -184,6 +125,98 @@ def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerRe
         events.append(Event(float(log.diverged_at), "divergence", error))
         return PlannerResult(label, kind, Status.DIVERGED, error, log=log, events=tuple(events))
     trajectory = reference if isinstance(reference, Trajectory) else None
+    metrics, ref, pose_ref, tau_ref, ee_ref, jerk_ref = _measure(
+        scenario, robot, planned, trajectory, pose_traj, log, nominal_s, planning_ms
+    )
+    status, error = Status.OK, None
+    if log.diverged:
+        status = Status.DIVERGED
+        error = f"simulation diverged at t = {log.diverged_at:.4f} s: {log.divergence}"
+        events.append(Event(float(log.diverged_at), "divergence", error))
+    return PlannerResult(
+        label, kind, status, error, Metrics.from_dict(metrics), ref, pose_ref, log, tuple(events),
+        tau_ref, ee_ref, jerk_ref,
+    )
+
+
+def _joint_reference(
+    scenario: Scenario, robot: Robot, planned: Planned, events: list[Event]
+) -> tuple[Any, Any, float]:
+    """(joint reference, pose reference or None, planning ms so far): a Cartesian planner's
+    poses through the IK, then retiming that needs the robot (torque, or after the IK)."""
+    reference, pose_traj = planned.reference, None
+    planning_ms = planned.planning_time_ms
+    if planned.spec.space == "cartesian":
+        from trajsim.ik.solve import solve_ik
+
+        pose_traj = reference
+        site = scenario.task.site or robot.ee_site
+        start = time.perf_counter()
+        ik = solve_ik(
+            robot.model,
+            site,
+            pose_traj,
+            robot.home,
+            planned.limits,
+            scenario.sim.timestep_s,
+            planned.ik,
+            joint_qpos_adr=robot.qpos_adr,
+            joint_dof_adr=robot.dof_adr,
+            duration_s=pose_traj.duration + scenario.sim.settle_s,  # IK runs through the settle too
+        )
+        planning_ms += (time.perf_counter() - start) * 1e3
+        if ik.infeasible_steps:
+            events.append(Event(0.0, "ik", f"{ik.infeasible_steps} IK steps infeasible: closest step taken"))
+        reference = ik.trajectory
+    if planned.config.retime and (pose_traj is not None or "torque" in planned.config.retime):
+        start = time.perf_counter()
+        reference, factor = retime_at_run(robot, reference, planned.limits, planned.config.retime,
+                                          scenario.sim.timestep_s, cartesian=pose_traj is not None)
+        planning_ms += (time.perf_counter() - start) * 1e3
+        if pose_traj is not None and factor != 1.0:
+            pose_traj = TimeScaledPose(pose_traj, factor)
+    return reference, pose_traj, planning_ms
+
+
+def _simulate(scenario: Scenario, robot: Robot, planned: Planned, reference: Any, pose_traj: Any):
+    """(reference as simulated, log, nominal duration s). Simulated time: the nominal duration +
+    settle, plus, for an online generator, its ``max_delay_s`` (0 when it has none): a generator
+    that may wait (a DMP with phase stopping) still gets the whole settle after its delayed end.
+    The sim loop is fixed-length and knows nothing of planners, so the delay is declared up front
+    rather than detected. ``duration_s`` in the metrics stays the nominal duration."""
+    delay_s = max_delay_s(reference)  # 0 for all but an online generator that may wait
+    changes = goal_changes_for(scenario, planned.label, planned.online)
+    if changes:
+        reference = GoalSchedule(reference, changes)
+    elif isinstance(reference, OnlineGenerator) and not isinstance(reference, Trajectory):
+        reference.reset()
+    nominal_s = (pose_traj if pose_traj is not None else reference).duration
+    log = simulate(
+        robot,
+        reference,
+        scenario.controller,  # built, and checked, by the parser
+        duration_s=nominal_s + delay_s + scenario.sim.settle_s,
+        disturbances=_sim_disturbances(scenario),
+        timestep_s=scenario.sim.timestep_s,
+        plant=scenario_plant(scenario, robot.spec),
+        seed=scenario.seed,
+        pose_rate_hz=POSE_RATE_HZ,  # body poses serve the recording only: kept at its rate
+    )
+    return reference, log, nominal_s
+
+
+def _measure(
+    scenario: Scenario,
+    robot: Robot,
+    planned: Planned,
+    trajectory: Trajectory | None,
+    pose_traj: Any,
+    log,
+    nominal_s: float,
+    planning_ms: float,
+):
+    """(metrics dict, joint reference, pose reference, reference torque and end-effector
+    path, jerk as met): the run measured against its reference."""
     ref = _measured_reference(trajectory, log)
     pose_ref = None
     if pose_traj is not None:
@@ -210,15 +243,7 @@ def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerRe
         settle_tolerance_rad=scenario.sim.settle_tolerance_rad,
         reference_ee_pos=ee_ref,
     )
-    status, error = Status.OK, None
-    if log.diverged:
-        status = Status.DIVERGED
-        error = f"simulation diverged at t = {log.diverged_at:.4f} s: {log.divergence}"
-        events.append(Event(float(log.diverged_at), "divergence", error))
-    return PlannerResult(
-        label, kind, status, error, Metrics.from_dict(metrics), ref, pose_ref, log, tuple(events),
-        tau_ref, ee_ref, jerk_ref,
-    )
+    return metrics, ref, pose_ref, tau_ref, ee_ref, jerk_ref
 
 
 def iter_scenario(

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from trajsim.trajectory import PiecewisePolynomial
+
 BODY_POSE_DTYPE = np.float32
 """Body poses are logged for the recording only, which Rerun stores as float32 (`Vec3D`,
 `Quaternion`): float64 would double the largest arrays of a run (7 x nbody floats per step)
@@ -15,6 +17,55 @@ for digits no one sees. Nothing measured reads them; the end effector stays floa
 def body_pose_arrays(steps: int, nbody: int) -> tuple[np.ndarray, np.ndarray]:
     """Empty (steps, nbody, 3) positions and (steps, nbody, 4) quaternions for a log."""
     return np.empty((steps, nbody, 3), BODY_POSE_DTYPE), np.empty((steps, nbody, 4), BODY_POSE_DTYPE)
+
+
+POSE_RATE_HZ = 100.0
+"""Rate at which the run path keeps body poses (`simulate(pose_rate_hz=)`): the recording's
+default pose rate, since body poses are kept for the 3D view only (the viewer animates at display
+rate); at 1 kHz every pose would cost 7 x nbody float32 per step (~340 B for a Panda)."""
+
+
+def kept_pose_rows(n: int, h: float, rate_hz: float | None) -> np.ndarray:
+    """The rows of an `n`-row log at step `h` whose body poses are kept: every one for None, else
+    every stride-th at about `rate_hz` and the last (as the recording thins them, `pose_rows`)."""
+    if rate_hz is None:
+        return np.arange(n)
+    stride = max(1, int(np.floor(1.0 / (rate_hz * h) + 1e-9)))
+    rows = np.arange(0, n, stride)
+    return rows if rows[-1] == n - 1 else np.append(rows, n - 1)
+
+
+def reference_samples(reference, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(q, qd, qdd) of a `Trajectory` at `times`: what a loop tracks (no jerk computed and
+    dropped for a `PiecewisePolynomial`, whose `derivatives` gives the same values)."""
+    if isinstance(reference, PiecewisePolynomial):
+        q, qd, qdd = reference.derivatives(times, (0, 1, 2))
+        return q, qd, qdd
+    s = reference.sample(times)
+    return s.q, s.qd, s.qdd
+
+
+def reference_rows(
+    ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None, generator, n: int, dof: int, h: float
+) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray]:
+    """(online, q_ref, qd_ref, qdd_ref) for a per-step loop: the sampled reference `ref`, or
+    for an online `generator` (`ref` None) rows the loop fills as it steps it, row 0 done here."""
+    if ref is not None:
+        return False, *ref
+    q_ref, qd_ref, qdd_ref = (np.zeros((n, dof)) for _ in range(3))
+    q_ref[0], qd_ref[0], qdd_ref[0] = generator.step(h, None)
+    return True, q_ref, qd_ref, qdd_ref
+
+
+def ee_quaternions(ee_mat: np.ndarray, rows: int) -> np.ndarray:
+    """(n, 4) end-effector quaternions of the first `rows` logged rotation matrices (n, 9), the
+    conversion MuJoCo's framequat sensor does; done after a loop, not in it."""
+    import mujoco  # here: a SimLog is read (metrics, recordings) without MuJoCo
+
+    ee_quat = np.empty((ee_mat.shape[0], 4))
+    for k in range(rows):
+        mujoco.mju_mat2Quat(ee_quat[k], ee_mat[k])
+    return ee_quat
 
 
 @dataclass(frozen=True)
@@ -33,9 +84,9 @@ class SimLog:
         tau: torque applied on the MOTOR side after saturation, lag and delay (T, dof) in N m.
         ee_pos: end-effector site position (T, 3) in m, world frame.
         ee_quat: end-effector site orientation (T, 4), unit (w, x, y, z).
-        body_pos: every body's world position (T, nbody, 3), for recordings; float32
-            (`BODY_POSE_DTYPE`).
-        body_quat: every body's world orientation (T, nbody, 4), (w, x, y, z); float32.
+        body_pos: every body's world position (P, nbody, 3) at the rows `body_rows`, for
+            recordings; float32 (`BODY_POSE_DTYPE`).
+        body_quat: every body's world orientation (P, nbody, 4), (w, x, y, z); float32.
         diverged_at: simulated time (s) at which MuJoCo reported instability,
             or None; the log is truncated there.
         divergence: MuJoCo's warning text when it diverged, else None.
@@ -44,6 +95,8 @@ class SimLog:
             the motor hinge of an elastic joint (deflection = q - q_motor). `simulate` of a
             rigid arm gives the very arrays `q` and `qd`; None (a log built by hand) means
             the same: a rigid arm, motor and link one.
+        body_rows: the rows of `t` the body poses are at (P,), increasing; None: every row
+            (P = T). The run path keeps them at `POSE_RATE_HZ` (`kept_pose_rows`).
     """
 
     t: np.ndarray
@@ -63,6 +116,7 @@ class SimLog:
     wall_time_s: float
     q_motor: np.ndarray | None = None
     qd_motor: np.ndarray | None = None
+    body_rows: np.ndarray | None = None
 
     @property
     def steps(self) -> int:
