@@ -317,20 +317,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     if args.jobs is not None and args.jobs < 1:
         raise ScenarioError("trajsim bench", "--jobs", f"must be at least 1, got {args.jobs}")
-    try:
-        return run_bench(
-            args.paths or ["scenarios"],
-            out_dir=args.out,
-            baseline=args.baseline,
-            jobs=args.jobs,
-            tolerance=args.tolerance,
-            figures=not args.no_figures,
-            recordings="viewer" if args.rrd and args.viewer else args.rrd,
-            live=_live_mode("bench", args),
-            connect=args.connect or None,
-        )
-    except ValueError as exc:
-        raise ScenarioError("trajsim bench", "--tolerance", str(exc)) from None
+    return run_bench(
+        args.paths or ["scenarios"],
+        out_dir=args.out,
+        baseline=args.baseline,
+        jobs=args.jobs,
+        tolerance=args.tolerance,
+        figures=not args.no_figures,
+        recordings="viewer" if args.rrd and args.viewer else args.rrd,
+        live=_live_mode("bench", args),
+        connect=args.connect or None,
+    )
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:

@@ -218,7 +218,7 @@ def test_bench_streams_each_scenario_from_its_worker_as_its_own_recording(tmp_pa
                     break
                 assert monotonic() < deadline, f"received {now}"
                 sleep(0.2)
-        received.update(_recordings(got))
+        received.update(now)  # what the file held while complete: the server may rewrite it on exit
 
     monkeypatch.setattr(live.Live, "wait", connect_while_serving)
     code = main(["bench", str(suite), "--out", str(tmp_path / "out"), "--no-figures", "--jobs", "2",

@@ -384,7 +384,10 @@ def run_bench(
             Tests pass one that crashes to check crash handling.
     """
     files = _scenario_files(paths)
-    tolerances = parse_tolerances(tolerance)
+    try:
+        tolerances = parse_tolerances(tolerance)
+    except ValueError as exc:
+        raise ScenarioError("trajsim bench", "--tolerance", str(exc)) from None
     base = None if baseline is None else _read_baseline(baseline, tolerances)
     jobs = max(1, jobs or os.cpu_count() or 1)
     out = Path(out_dir)
