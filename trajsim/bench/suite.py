@@ -300,6 +300,14 @@ def _scenario_files(paths: Sequence[str]) -> list[Path]:
     return files
 
 
+def _tolerances(specs: Sequence[str]) -> dict[str, float]:
+    """`--tolerance` parsed, a bad one refused naming the flag (and only it)."""
+    try:
+        return parse_tolerances(specs)
+    except ValueError as exc:
+        raise ScenarioError("trajsim bench", "--tolerance", str(exc)) from None
+
+
 def _read_baseline(baseline: str, tolerances: dict[str, float]) -> dict[str, Any]:
     """The `--baseline` results.json, refused up front when unreadable or not bench's layout."""
     try:
@@ -384,10 +392,7 @@ def run_bench(
             Tests pass one that crashes to check crash handling.
     """
     files = _scenario_files(paths)
-    try:
-        tolerances = parse_tolerances(tolerance)
-    except ValueError as exc:
-        raise ScenarioError("trajsim bench", "--tolerance", str(exc)) from None
+    tolerances = _tolerances(tolerance)
     base = None if baseline is None else _read_baseline(baseline, tolerances)
     jobs = max(1, jobs or os.cpu_count() or 1)
     out = Path(out_dir)

@@ -331,8 +331,11 @@ def screenshot_tabs(
                     # all loaded, no plot still rescaling); a screenshot of an idle page is cheap.
                     previous, image = image, _png(page)
                     problems = check_tab(image, tab, row, planners)
-                    if (not problems and np.array_equal(image, previous)) or monotonic() > deadline:
+                    idle = np.array_equal(image, previous)
+                    if (idle and not problems) or monotonic() > deadline:
                         break
+                    if idle and k:  # done drawing, but not this tab: the click came while it was busy
+                        page.mouse.click((x0 + x1) / 2.0, float(row))
                 path = out / f"{k:02d}-{tab.name.replace(' ', '_')}.png"
                 _save(image, path)
                 shots.append(TabShot(tab, path, problems))
