@@ -8,8 +8,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import strategies as st
 
+from trajsim.limits import JointLimits
+from trajsim.planners.double_s import _sync as sync_
+from trajsim.planners.double_s.jerk_limited import double_s
 from trajsim.task import JointTask
 from trajsim.trajectory import PiecewisePolynomial
 
@@ -78,6 +82,26 @@ def joint_tasks(draw, min_points: int = 2, max_points: int = 8, max_dof: int = 4
 RERUN_CLI = Path(sys.executable).with_name("rerun")
 
 
+TINY_SCENARIO = """
+name = "{name}"
+[robot]
+model = "planar2"
+[sim]
+timestep = 0.002
+settle = 0.02
+[task]
+waypoints = [[0.0, 0.0], [{goal}, 0.2]]
+times = [0.0, 0.15]
+{planners}
+"""
+QUINTIC_AND_CUBIC = '[[planners]]\nkind = "quintic"\n[[planners]]\nkind = "cubic"'
+
+
+def tiny_scenario(name: str, goal: float = 0.3, planners: str = QUINTIC_AND_CUBIC, extra: str = "") -> str:
+    """A 0.15 s planar2 move, the tests' smallest scenario: `planners` as TOML tables, `extra` after."""
+    return TINY_SCENARIO.format(name=name, goal=goal, planners=planners) + extra
+
+
 def _rrd(command: str, path: Path, *options: str) -> str:
     """Output (stdout and stderr) of `rerun rrd COMMAND PATH`, which must succeed (analytics off: CI set)."""
     out = subprocess.run([str(RERUN_CLI), "rrd", command, *options, str(path)], capture_output=True,
@@ -115,3 +139,19 @@ def metrics_with(**values: object):
             table = table[part]
         table[last] = value
     return Metrics.from_dict(data)
+
+
+def assert_scalar_matches_batch(task: JointTask, lim: JointLimits, duration: float | None) -> None:
+    """`double_s` on its scalar paths against the batch path (the scalar ones switched off): the
+    same duration to 1e-9 and the same q, qd, qdd to 1e-8 of their scale."""
+    got = double_s(task, lim, duration=duration)
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(sync_, "SCALAR_MAX_ROWS", 0)
+        want = double_s(task, lim, duration=duration)
+    assert got.duration == pytest.approx(want.duration, rel=1e-9)
+    t = np.linspace(0.0, min(got.duration, want.duration), 201)  # past its end a trajectory rests
+    a, b = got.sample(t), want.sample(t)
+    scale = 1.0 + np.abs(task.waypoints[-1] - task.waypoints[0]).max()
+    for order, (x, y) in enumerate(((a.q, b.q), (a.qd, b.qd), (a.qdd, b.qdd))):
+        ref = np.abs(y).max() + (scale if order == 0 else 1e-300)
+        np.testing.assert_allclose(x, y, rtol=0.0, atol=1e-8 * ref)

@@ -18,27 +18,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from _helpers import tiny_scenario
 
 from trajsim.bench.suite import bench_one, run_bench
 from trajsim.cli import main
 
-SCENARIO = """
-name = "{name}"
-[robot]
-model = "planar2"
-[sim]
-timestep = 0.002
-settle = 0.02
-[task]
-waypoints = [[0.0, 0.0], [{goal}, 0.2]]
-times = [0.0, 0.15]
-[[planners]]
-kind = "quintic"
-[[planners]]
-kind = "cubic"
-[expect]
-{expect}
-"""
 METRIC_KEYS = {
     "duration_s", "planning_time_ms", "tracking_rms_rad", "tracking_max_rad", "ee_position_rms_m",
     "ee_orientation_rms_rad", "peak_jerk_ref_rad_s3", "peak_jerk_sim_rad_s3", "isj_ref", "ldlj_ref",
@@ -56,7 +40,8 @@ def write_suite(folder: Path, *, failing: bool = True) -> Path:
         ("beta", 0.4, never if failing else ""),
         ("gamma", 0.2, ""),
     ):
-        (folder / f"{stem}.toml").write_text(SCENARIO.format(name=f"tiny {stem}", goal=goal, expect=expect))
+        text = tiny_scenario(f"tiny {stem}", goal, extra=f"[expect]\n{expect}\n")
+        (folder / f"{stem}.toml").write_text(text)
     return folder
 
 
@@ -243,7 +228,7 @@ def test_a_scenario_that_fails_to_load_does_not_stop_the_others(first_run, capsy
     suite = write_suite(tmp / "with_bad", failing=False)
     bad = suite / "broken.toml"
     bad.write_text(
-        SCENARIO.format(name="broken", goal=0.3, expect="").replace("times = [0.0, 0.15]", "times = 3")
+        tiny_scenario("broken").replace("times = [0.0, 0.15]", "times = 3")
     )
     code, err, results, summary = bench([str(suite), "--out", str(tmp / "bad_out"), "--no-figures"], capsys)
     assert code == 2
@@ -282,7 +267,7 @@ def test_a_crashed_worker_loses_only_its_scenario(first_run, capsys) -> None:
 
 def test_ctrl_c_keeps_finished_scenarios_and_names_the_rest(tmp_path: Path) -> None:
     suite = write_suite(tmp_path / "suite", failing=False)
-    long = SCENARIO.format(name="tiny slow", goal=0.3, expect="").replace("settle = 0.02", "settle = 60.0")
+    long = tiny_scenario("tiny slow").replace("settle = 0.02", "settle = 60.0")
     (suite / "zeta.toml").write_text(long)  # sorted last, runs a minute: still running at Ctrl-C
     out = tmp_path / "out"
     proc = subprocess.Popen(

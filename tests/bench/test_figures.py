@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _helpers import tiny_scenario
 
 from trajsim.bench import figures
 from trajsim.bench.figures import bar_panels, ee_error_series, is_cartesian, scenario_figures
@@ -37,19 +38,6 @@ waypoints = [[0.30702, 0.0, 0.59027, 0.0, 0.92396, -0.3825, 0.0],
 times = [0.0, 0.3]
 [[planners]]
 kind = "cartesian_linear"
-"""
-JOINT = """
-name = "tiny joint"
-[robot]
-model = "planar2"
-[sim]
-timestep = 0.002
-settle = 0.02
-[task]
-waypoints = [[0.0, 0.0], [0.3, 0.2]]
-times = [0.0, 0.15]
-[[planners]]
-kind = "quintic"
 """
 
 
@@ -102,7 +90,8 @@ def test_figures_of_a_cartesian_scenario_include_the_error_plot(cartesian, tmp_p
 
 
 def test_joint_scenario_bars_keep_joint_tracking(tmp_path: Path, no_frames) -> None:
-    robot, result = _run(tmp_path, JOINT, "joint")
+    text = tiny_scenario("tiny joint", planners='[[planners]]\nkind = "quintic"')
+    robot, result = _run(tmp_path, text, "joint")
     assert not is_cartesian(result)
     (title, [value]), *_ = bar_panels(result)
     assert title == "tracking RMS (rad)" and value == result.planners["quintic"].metrics.tracking_rms_rad

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _helpers import assert_scalar_matches_batch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -92,17 +93,7 @@ def test_double_s_trajectories_agree_between_paths(problem, stretch):
     task = JointTask(np.stack([np.zeros(n), delta]))
     fastest = double_s(task, lim).duration
     duration = None if stretch is None else stretch * fastest
-    got = double_s(task, lim, duration=duration)
-    with pytest.MonkeyPatch.context() as m:
-        m.setattr(sync_, "SCALAR_MAX_ROWS", 0)
-        want = double_s(task, lim, duration=duration)
-    assert got.duration == pytest.approx(want.duration, rel=1e-9)
-    t = np.linspace(0.0, min(got.duration, want.duration), 201)  # past its end a trajectory rests
-    a, b = got.sample(t), want.sample(t)
-    scale = 1.0 + np.abs(delta).max()
-    for order, (x, y) in enumerate(((a.q, b.q), (a.qd, b.qd), (a.qdd, b.qdd))):
-        ref = np.abs(y).max() + (scale if order == 0 else 1e-300)
-        np.testing.assert_allclose(x, y, rtol=0.0, atol=1e-8 * ref)
+    assert_scalar_matches_batch(task, lim, duration)
 
 
 def test_zero_displacement_is_a_hold_on_both_paths():

@@ -21,27 +21,13 @@ from urllib.parse import unquote
 from urllib.request import urlopen
 
 import pytest
+from _helpers import tiny_scenario
 from rerun.chunk import RrdReader
 
 from trajsim.cli import main
 from trajsim.recording import live
 from trajsim.recording.viewer import free_port, rerun_cli
 
-SCENARIO = """
-name = "tiny {name}"
-[robot]
-model = "planar2"
-[sim]
-timestep = 0.002
-settle = 0.02
-[task]
-waypoints = [[0.0, 0.0], [{goal}, 0.2]]
-times = [0.0, 0.15]
-[[planners]]
-kind = "quintic"
-[[planners]]
-kind = "cubic"
-"""
 PLANNERS = ("quintic", "cubic")
 # The server's file is read while it is still being written: it has no footer yet.
 pytestmark = pytest.mark.filterwarnings("ignore:RRD file has no footer")
@@ -50,7 +36,7 @@ ENV = {**os.environ, "CI": "1"}
 
 def scenario(folder: Path, name: str = "alpha", goal: float = 0.3) -> Path:
     path = folder / f"{name}.toml"
-    path.write_text(SCENARIO.format(name=name, goal=goal), encoding="utf-8")
+    path.write_text(tiny_scenario(f"tiny {name}", goal), encoding="utf-8")
     return path
 
 
