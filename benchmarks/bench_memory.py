@@ -22,7 +22,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-SHORT_S, LONG_S, TIMESTEP_S, MOVE_S = 0.5, 20.5, 1e-3, 2.0  # settles; quickstart moves for 2 s
+SHORT_S, LONG_S, TIMESTEP_S, MOVE_S = 0.5, 60.5, 1e-3, 2.0  # settles; quickstart moves for 2 s
+# LONG_S: long enough that the run's own growth sets the peak RSS, not a start-up transient (at 20.5 s
+# the long and the short run peaked alike once a run kept < 1 KB per step, and the bench read 0 B).
 CHILD = """
 import resource, sys
 from trajsim.cli import main

@@ -209,7 +209,7 @@ def _inner(cell: tuple[int, int, int, int], left: float, top: float, right: floa
 
 def plot_problem(image: np.ndarray, cell, colours: np.ndarray) -> str | None:
     """Why the plot in `cell` draws no series (None when a series colour spans most of its width)."""
-    x0, y0, x1, y1 = _inner(cell, 0.1, 0.12, 0.97, 0.9)  # inside the axes: no title, no tick labels
+    x0, y0, x1, y1 = _inner(cell, 0.1, 0.12, 0.97, 0.96)  # inside the axes: no title, no x tick labels
     series = _near(image[y0:y1, x0:x1, :3], colours)
     span = float(series.any(axis=0).mean()) if series.size else 0.0
     if span < _SPAN_FRACTION:
