@@ -93,7 +93,7 @@ def _recordings(path: Path) -> dict[str, set[str]]:
     file, or while its last message is half written."""
     try:
         return _read_recordings(path)
-    except (FileNotFoundError, RuntimeError):
+    except (FileNotFoundError, RuntimeError, ValueError):  # ValueError: rerun's "RRD file not found"
         return {}
 
 
