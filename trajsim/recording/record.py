@@ -82,7 +82,16 @@ import rerun as rr
 import rerun_bindings as rr_bindings
 
 from trajsim.errors import ExitCode
-from trajsim.recording.blueprint import Logged, TabLayout, build_blueprint, has_log, layout_tabs, planner_root
+from trajsim.recording.blueprint import (
+    Box,
+    Logged,
+    TabLayout,
+    body_box,
+    build_blueprint,
+    has_log,
+    layout_tabs,
+    planner_root,
+)
 from trajsim.recording.columns import TimeIndex, scalars_column, time_column
 from trajsim.recording.geometry import Geometry, arm_geometry, log_arm_geometry, log_body_poses, log_ee
 from trajsim.recording.series import (
@@ -231,6 +240,7 @@ class Recording:
         self._robot, self._pose_rate_hz = robot, pose_rate_hz
         self._results: list[PlannerResult] = []
         self._logged: dict[str, Logged] = {}
+        self._boxes: list[Box] = []  # the 3D views' framing, a box per drawn planner, taken in `add`
         self.tabs: list[TabLayout] = []
         """The layout's tabs, once `close` wrote it (what `recording.viewer` checks)."""
         self._roots: dict[str, str] = {}
@@ -280,11 +290,14 @@ class Recording:
             )
         if has_log(result) and self._geometry is None:
             self._geometry = arm_geometry(self._robot.model)
+        box = body_box(result.log) if has_log(result) else None
         index = len(self._results)
         logged = _log_planner(rec, root, index, self._robot, self._geometry or [], result, self._pose_rate_hz)
         self._logged[result.label] = logged
         self._roots[root] = result.label
         self._results.append(result)
+        if box is not None:
+            self._boxes.append(box)
         if result.log is not None and result.log.steps > 0:
             first, last = float(result.log.t[0]), float(result.log.t[-1])
             if self._span is not None:
@@ -300,7 +313,7 @@ class Recording:
             rec.log("/metrics", _markdown(table_markdown or "_no metrics table_"), static=True)
             # Active, not only default: the viewer keeps the last active layout per application
             # and would show another run's planners (other entity paths) in this one's views.
-            layout = build_blueprint(self._robot, self._results, self._logged)
+            layout = build_blueprint(self._robot, self._results, self._logged, self._boxes)
             self.tabs = layout_tabs(self._robot, self._results, self._logged)
             rec.send_blueprint(layout, make_active=True, make_default=True)
             rec.flush()
