@@ -94,7 +94,8 @@ def _joint_grid(name: str, joints: Sequence[str], contents: list[list[str]]) -> 
     views = []
     for j, joint in enumerate(joints):
         # One legend per grid (the first plot's): the same planners and colours in every plot.
-        legend = rrb.PlotLegend(corner="LeftTop", visible=j == 0)
+        # A hidden legend gets no corner: one blueprint component fewer per plot, drawn the same.
+        legend = rrb.PlotLegend(corner="LeftTop", visible=True) if j == 0 else rrb.PlotLegend(visible=False)
         views.append(rrb.TimeSeriesView(origin="/", contents=contents[j], name=joint, plot_legend=legend))
     return rrb.Grid(*views, name=name, grid_columns=grid_columns(len(joints)))
 

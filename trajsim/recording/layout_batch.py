@@ -14,7 +14,6 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-import numpy as np
 import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
@@ -22,9 +21,13 @@ import rerun.blueprint as rrb
 _TIMELINE = "blueprint"  # where Rerun's blueprint API logs (sequence 0)
 
 
-def _one_row(values: pa.Array) -> pa.Array:
-    """`values` as the single row (a list of its instances) of a component column."""
-    return pa.ListArray.from_arrays(pa.array(np.array([0, len(values)], dtype=np.int32)), values)
+def _one_row(values: pa.Array, offsets: dict[int, pa.Array]) -> pa.Array:
+    """`values` as the single row (a list of its instances) of a component column; `offsets`
+    keeps the offsets array of each length (most parts have one instance: one array for all)."""
+    n = len(values)
+    if n not in offsets:
+        offsets[n] = pa.array([0, n], type=pa.int32())
+    return pa.ListArray.from_arrays(offsets[n], values)
 
 
 class _Collector:
@@ -58,8 +61,9 @@ class _Collector:
         """The kept components as one row, a column each (`rerun:` metadata names entity and component)."""
         fields: list[pa.Field] = [] if static else [pa.field(_TIMELINE, pa.int64())]
         columns: list[pa.Array] = [] if static else [pa.array([0], type=pa.int64())]
+        offsets: dict[int, pa.Array] = {}
         for (path, _), (descriptor, values) in self.logged[static].items():
-            column = _one_row(values)
+            column = _one_row(values, offsets)
             metadata = {b"rerun:entity_path": path, b"rerun:component": descriptor.component}
             if descriptor.archetype:
                 metadata[b"rerun:archetype"] = descriptor.archetype
