@@ -316,13 +316,15 @@ class Recording:
             layout = build_blueprint(self._robot, self._results, self._logged, self._boxes)
             self.tabs = layout_tabs(self._robot, self._results, self._logged)
             rec.send_blueprint(layout, make_active=True, make_default=True)
-            rec.flush()
             if isinstance(self._live, rr.GrpcServerSink):
+                rec.flush()
                 # Completes the file (its footer), keeping the server: reviewers may still connect.
                 rr_bindings.finalize_deferred_sinks(recording=rec.to_native())
                 self._serving = rec
             else:
-                rec.disconnect()  # closes the file sink, writing the footer, and a viewer's connection
+                # Flushes, then closes the file sink, writing the footer, and a viewer's connection
+                # (a `flush` before it costs a second wait of ~2 ms for nothing).
+                rec.disconnect()
             self._rec = None
             if self._tmp is not None and self.path is not None:
                 os.replace(self._tmp, self.path)
