@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from trajsim.recording.blueprint import eye_pose
+from trajsim.recording.blueprint import body_box, eye_pose
 
 HALF_FOV_RAD = np.deg2rad(25.0)  # Rerun's 3D views open at about 55 degrees vertically
 
@@ -38,3 +38,13 @@ def test_every_body_lies_inside_the_view(seed: int, reach: float, offset: tuple[
 
 def test_no_log_no_camera() -> None:
     assert eye_pose([SimpleNamespace(log=None)]) is None
+
+
+@given(seed=st.integers(0, 2**32 - 1), poses=st.integers(1, 40), bodies=st.integers(1, 12))
+def test_body_box_is_the_box_of_every_body_origin(seed: int, poses: int, bodies: int) -> None:
+    """The time-first reduction gives exactly the box of the (P * nbody, 3) points."""
+    body_pos = np.random.default_rng(seed).normal(size=(poses, bodies, 3)).astype(np.float32)
+    lo, hi = body_box(SimpleNamespace(body_pos=body_pos))
+    points = body_pos.reshape(-1, 3)
+    np.testing.assert_array_equal(lo, points.min(axis=0))
+    np.testing.assert_array_equal(hi, points.max(axis=0))
