@@ -11,12 +11,15 @@ time, in one call.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable
 from typing import Any
 
+import attrs
 import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
+from rerun._baseclasses import Archetype  # the base of Rerun's archetypes (not exported)
 
 _TIMELINE = "blueprint"  # where Rerun's blueprint API logs (sequence 0)
 
@@ -30,31 +33,57 @@ def _one_row(values: pa.Array, offsets: dict[int, pa.Array]) -> pa.Array:
     return pa.ListArray.from_arrays(offsets[n], values)
 
 
+Tagged = tuple[str, str | None, str | None, pa.Array]
+"""A component as the collector keeps it: (component, archetype, component type, values)."""
+
+
+@functools.cache
+def _component_fields(cls: type) -> tuple[tuple[str, str, str], ...]:
+    """(field, component, archetype) of each component field of the archetype class `cls`.
+
+    The names `Archetype.as_component_batches` builds for every instance (a
+    `ComponentDescriptor` per component, the archetype's name from its module), taken once
+    per class: ~180 blueprint parts spent ~10 ms making them.
+    """
+    archetype, short = cls.archetype(), cls.archetype_short_name()
+    return tuple(
+        (f.name, f"{short}:{f.name}", archetype) for f in attrs.fields(cls) if "component" in f.metadata
+    )
+
+
+def _components(part: Any) -> list[Tagged]:
+    """What `rr.log` reads of one argument: an archetype's components, or a batch list's."""
+    if isinstance(part, Archetype) and type(part).as_component_batches is Archetype.as_component_batches:
+        found = []
+        for name, component, archetype in _component_fields(type(part)):
+            batch = getattr(part, name)
+            if batch is not None:
+                found.append((component, archetype, batch._COMPONENT_TYPE, batch.as_arrow_array()))
+        return found
+    batches = getattr(part, "as_component_batches", None)
+    items = batches() if batches is not None else part if isinstance(part, Iterable) else []
+    found = []
+    for item in items:
+        d = item.component_descriptor()
+        found.append((d.component, d.archetype, d.component_type, item.as_arrow_array()))
+    return found
+
+
 class _Collector:
     """Stands in for the blueprint stream in Rerun's `_log_to_stream`: keeps what `log` is given."""
 
     def __init__(self) -> None:
-        self.logged: dict[bool, dict[tuple[str, str], tuple[rr.ComponentDescriptor, pa.Array]]] = {
-            False: {},
-            True: {},
-        }
+        self.logged: dict[bool, dict[tuple[str, str], Tagged]] = {False: {}, True: {}}
 
     def log(self, path: str, entity: Any, *extra: Any, static: bool = False) -> None:
         """What `rr.log` does with its arguments (the first of a component in one call wins, a
         later call's replaces it, as a later row at the same time does), kept instead of sent."""
-        components: list[Any] = []
-        for part in (entity, *extra):
-            batches = getattr(part, "as_component_batches", None)
-            if batches is not None:
-                components.extend(batches())
-            elif isinstance(part, Iterable):
-                components.extend(part)
         path = "/" + str(path).lstrip("/")
-        call: dict[tuple[str, str], tuple[rr.ComponentDescriptor, pa.Array]] = {}
-        for component in components:
-            descriptor, values = component.component_descriptor(), component.as_arrow_array()
-            if values is not None:
-                call.setdefault((path, descriptor.component), (descriptor, values))
+        call: dict[tuple[str, str], Tagged] = {}
+        for part in (entity, *extra):
+            for tagged in _components(part):
+                if tagged[3] is not None:
+                    call.setdefault((path, tagged[0]), tagged)
         self.logged[static].update(call)
 
     def batch(self, static: bool) -> pa.RecordBatch | None:
@@ -62,14 +91,14 @@ class _Collector:
         fields: list[pa.Field] = [] if static else [pa.field(_TIMELINE, pa.int64())]
         columns: list[pa.Array] = [] if static else [pa.array([0], type=pa.int64())]
         offsets: dict[int, pa.Array] = {}
-        for (path, _), (descriptor, values) in self.logged[static].items():
+        for (path, _), (component, archetype, component_type, values) in self.logged[static].items():
             column = _one_row(values, offsets)
-            metadata = {b"rerun:entity_path": path, b"rerun:component": descriptor.component}
-            if descriptor.archetype:
-                metadata[b"rerun:archetype"] = descriptor.archetype
-            if descriptor.component_type:
-                metadata[b"rerun:component_type"] = descriptor.component_type
-            fields.append(pa.field(f"{path}:{descriptor.component}", column.type, metadata=metadata))
+            metadata = {b"rerun:entity_path": path, b"rerun:component": component}
+            if archetype:
+                metadata[b"rerun:archetype"] = archetype
+            if component_type:
+                metadata[b"rerun:component_type"] = component_type
+            fields.append(pa.field(f"{path}:{component}", column.type, metadata=metadata))
             columns.append(column)
         if len(columns) == (0 if static else 1):
             return None
