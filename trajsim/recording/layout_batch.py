@@ -6,7 +6,9 @@ closing a file). `BatchedBlueprint` lets Rerun's own code walk the layout, as
 `send_blueprint` does, but into a collector that keeps each call's components, and
 then sends them all in one `send_record_batch` (Rerun splits it into one chunk per
 blueprint entity itself): the same entities and components at the same `blueprint`
-time, in one call.
+time, in one call. The collector reads an archetype's components as `rr.log` does, but
+takes their names once per archetype class (Rerun builds a descriptor per component per
+call: ~10 ms of a 3-planner layout's ~15 ms walk).
 """
 
 from __future__ import annotations
