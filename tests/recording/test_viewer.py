@@ -57,12 +57,6 @@ def test_every_tab_of_quickstart_draws_in_the_web_viewer(quickstart_rrd, tmp_pat
     shots = screenshot_tabs(path, tmp_path, tabs, drawn, timeout_s=240.0, viewport=TEST_VIEWPORT)
     assert [s.tab.name for s in shots] == [t.name for t in tabs]  # every tab visited
     failed = {s.tab.name: s.problems for s in shots if s.problems}
-    if failed:  # a click the busy software-rendered viewer lost (seen on a loaded machine): a second,
-        # whole visit with the same checks; a layout that does not draw fails both
-        print(f"viewer: first visit failed {failed}; visiting again")
-        again = tmp_path / "again"
-        shots = screenshot_tabs(path, again, tabs, drawn, timeout_s=240.0, viewport=TEST_VIEWPORT)
-        failed = {s.tab.name: s.problems for s in shots if s.problems}
     assert not failed, f"{failed} (screenshots in {tmp_path})"
 
 

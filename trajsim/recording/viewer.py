@@ -62,6 +62,9 @@ _COLOUR_TOLERANCE = 45.0  # RGB distance: anti-aliased lines stay within it of t
 _MIN_SATURATION = 25.0  # max - min channel: greys (grid lines, text) are below it
 _SPAN_FRACTION = 0.25  # of a plot's width its series must reach (the first plot's legend hides up to ~65%)
 _ARM_FRACTION = 0.003  # of a 3D pane's sampled area that the arm must cover
+_PILL_SATURATION = 100  # max - min channel of the selection pill's blue (24, 106, 221): 197
+_PILL_FRACTION = 0.4  # of a label's box on the pill when selected (~0.8; the others 0)
+_STILL_S = 10.0  # a tab still wrong this long after the viewer stopped drawing has failed
 
 
 def chromium_path() -> str | None:
@@ -265,6 +268,51 @@ def check_tab(image: np.ndarray, tab: TabLayout, bar_row: int, planners: int) ->
     return problems
 
 
+def selected_tab(image: np.ndarray, row: int, labels: Sequence[tuple[int, int]]) -> int | None:
+    """Index of the tab label the viewer's selection pill is behind, or None when none is.
+
+    A clicked tab is selected and shown together; its label sits on a saturated blue pill
+    (lighter or darker under the pointer), the other labels are grey text on the panel's
+    grey-white. Read from the pixels, so the loop knows which tab is on screen whatever
+    became of a click. The viewer opens on the blueprint's active tab with no pill.
+    """
+    band = image[max(row - 8, 0) : row + 8, :, :3].astype(int)
+    saturated = (band.max(axis=-1) - band.min(axis=-1)) > _PILL_SATURATION
+    fractions = [float(saturated[:, a : b + 1].mean()) for a, b in labels]
+    best = int(np.argmax(fractions)) if fractions else 0
+    return best if fractions and fractions[best] >= _PILL_FRACTION else None
+
+
+def tab_problems(image: np.ndarray, tab: TabLayout, index: int, bar, planners: int) -> list[str]:
+    """`check_tab`'s problems, after checking that tab `index` (of the tab bar `bar`) is the one
+    on screen: the selected one, or with none selected the first (the blueprint's active tab)."""
+    row, labels = bar
+    shown = selected_tab(image, row, labels)
+    if shown != index and not (index == 0 and shown is None):
+        on_screen = "none" if shown is None else shown + 1
+        return [f"the viewer shows tab {on_screen}, not tab {index + 1} ({tab.name})"]
+    return check_tab(image, tab, row, planners)
+
+
+# Dispatched in one JavaScript task, a press and its release reach egui in one frame. egui
+# counts a press and release as a click only when they are at most 0.8 s of frame time apart;
+# Playwright's `mouse.click` sends them as two browser round trips, so on a busy software
+# rasteriser the press starts a frame of seconds and the release lands in the next: lost.
+_CLICK_JS = """([x, y]) => {
+  const target = document.elementFromPoint(x, y);
+  const at = {clientX: x, clientY: y, bubbles: true, cancelable: true, composed: true,
+              pointerId: 1, pointerType: "mouse", isPrimary: true, view: window};
+  target.dispatchEvent(new PointerEvent("pointermove", {...at, buttons: 0}));
+  target.dispatchEvent(new PointerEvent("pointerdown", {...at, button: 0, buttons: 1}));
+  target.dispatchEvent(new PointerEvent("pointerup", {...at, button: 0, buttons: 0}));
+}"""
+
+
+def click(page, x: float, y: float) -> None:
+    """Click the viewer at (x, y) CSS px with the press and release in one frame (`_CLICK_JS`)."""
+    page.evaluate(_CLICK_JS, [float(x), float(y)])
+
+
 def _png(page) -> np.ndarray:
     from PIL import Image
 
@@ -275,6 +323,44 @@ def _save(image: np.ndarray, path: Path) -> None:
     from PIL import Image
 
     Image.fromarray(image).save(path)
+
+
+def _wait_for_tab_bar(page, count: int, deadline: float, out: Path):
+    """The tab bar `(row, labels)` once it shows `count` labels on two screenshots alike (the
+    viewer done loading: a label can run into what is still drawn beside it before)."""
+    image, previous = _png(page), None
+    while True:
+        bar = tab_bar(image)
+        still = previous is not None and np.array_equal(image, previous)
+        if bar is not None and len(bar[1]) == count and still:
+            return bar
+        if monotonic() > deadline:
+            _save(image, out / "00-loading.png")
+            found = 0 if bar is None else len(bar[1])
+            raise TimeoutError(f"the viewer shows {found} tabs, expected {count} ({out}/00-loading.png)")
+        previous, image = image, _png(page)
+
+
+def _visit(page, tab: TabLayout, index: int, bar, planners: int, deadline: float):
+    """Show tab `index` and screenshot it until it passes on a screenshot like the one before (the
+    viewer done drawing), or it is still wrong `_STILL_S` after the viewer stopped drawing, or
+    the time is up. Clicks again while the viewer is idle on another tab. (image, problems)."""
+    row, (x0, x1) = bar[0], bar[1][index]
+    if index:
+        click(page, (x0 + x1) / 2.0, row)
+    image, still_since = None, None
+    while True:
+        previous, image = image, _png(page)
+        problems = tab_problems(image, tab, index, bar, planners)
+        idle = previous is not None and np.array_equal(image, previous)
+        still_since = (still_since or monotonic()) if idle else None
+        if idle and not problems:
+            return image, problems
+        if monotonic() > deadline or (still_since is not None and monotonic() - still_since > _STILL_S):
+            return image, problems
+        if idle and problems[0].startswith("the viewer shows tab"):
+            click(page, (x0 + x1) / 2.0, row)  # done drawing, on another tab: the click was lost
+            still_since = None
 
 
 def screenshot_tabs(
@@ -288,10 +374,9 @@ def screenshot_tabs(
 ) -> list[TabShot]:
     """Serve `rrd`, open it in headless Chromium, click every tab and screenshot it into `out_dir`.
 
-    Each tab is screenshotted until its checks pass on a screenshot like the one before (the
-    viewer done drawing) or the time is up (polling: the viewer draws in its own time); the
-    last screenshot is kept either way, as `NN-{tab}.png`.
-    Raises `TimeoutError` when the viewer never shows the expected tab bar.
+    Each tab is screenshotted until it is the tab on screen (`selected_tab`) and its checks
+    pass on a screenshot like the one before (`_visit`); the last screenshot is kept either
+    way, as `NN-{tab}.png`. Raises `TimeoutError` when the viewer never shows the tab bar.
     """
     from playwright.sync_api import sync_playwright
 
@@ -309,33 +394,9 @@ def screenshot_tabs(
             page.route("**/*", lambda r: r.continue_() if r.request.url.startswith("http://127.0.0.1")
                        else r.abort())  # fmt: skip
             page.goto(url)
-            image, bar = _png(page), None
-            while True:
-                bar = tab_bar(image)
-                if bar is not None and len(bar[1]) == len(tabs):
-                    break
-                if monotonic() > deadline:
-                    _save(image, out / "00-loading.png")
-                    found = 0 if bar is None else len(bar[1])
-                    raise TimeoutError(
-                        f"the viewer shows {found} tabs, expected {len(tabs)} ({out}/00-loading.png)"
-                    )
-                image = _png(page)
-            row, labels = bar
-            for k, (tab, (x0, x1)) in enumerate(zip(tabs, labels, strict=True)):
-                if k:
-                    page.mouse.click((x0 + x1) / 2.0, float(row))
-                    image = _png(page)
-                while True:
-                    # Until it passes and the viewer is done drawing (two screenshots alike: the data
-                    # all loaded, no plot still rescaling); a screenshot of an idle page is cheap.
-                    previous, image = image, _png(page)
-                    problems = check_tab(image, tab, row, planners)
-                    idle = np.array_equal(image, previous)
-                    if (idle and not problems) or monotonic() > deadline:
-                        break
-                    if idle and k:  # done drawing, but not this tab: the click came while it was busy
-                        page.mouse.click((x0 + x1) / 2.0, float(row))
+            bar = _wait_for_tab_bar(page, len(tabs), deadline, out)
+            for k, tab in enumerate(tabs):
+                image, problems = _visit(page, tab, k, bar, planners, deadline)
                 path = out / f"{k:02d}-{tab.name.replace(' ', '_')}.png"
                 _save(image, path)
                 shots.append(TabShot(tab, path, problems))
