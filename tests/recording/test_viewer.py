@@ -25,7 +25,9 @@ from trajsim.recording.viewer import (
     browser_missing,
     check_tab,
     screenshot_tabs,
+    selected_tab,
     tab_bar,
+    tab_problems,
 )
 from trajsim.scenario import load_scenario
 
@@ -143,3 +145,42 @@ def test_tab_bar_finds_each_label_and_none_on_a_loading_page() -> None:
         image[45:57, x0 + 44 : x0 + 62] = 40
     row, labels = tab_bar(image)
     assert 45 <= row <= 57 and [a for a, _ in labels] == list(starts)
+
+
+def _bar_with_pill(image: np.ndarray, pill: int | None, rgb=(24, 106, 221)):
+    """Eight labels (strokes of text) on the tab bar's row of `image`, label `pill` white on a
+    blue pill, the others grey; returns the bar (row, labels) as `tab_bar` reads it."""
+    labels = [(10 + 90 * k, 70 + 90 * k) for k in range(8)]
+    for k, (a, b) in enumerate(labels):
+        if k == pill:
+            image[BAR_ROW - 10 : BAR_ROW + 10, a - 6 : b + 6] = rgb
+        image[BAR_ROW - 5 : BAR_ROW + 5, a:b:4] = 255 if k == pill else 90
+    return BAR_ROW, labels
+
+
+def test_selected_tab_is_the_label_on_the_selection_pill() -> None:
+    for pill in (None, 0, 3, 7):
+        image = _page()
+        row, labels = _bar_with_pill(image, pill)
+        assert selected_tab(image, row, labels) == pill
+    lighter = _page()  # the pill's colour under the pointer and away from it: still the pill
+    row, labels = _bar_with_pill(lighter, 5, rgb=(90, 150, 235))
+    assert selected_tab(lighter, row, labels) == 5
+
+
+def test_a_tab_passes_only_when_it_is_the_one_on_screen() -> None:
+    """A drawn tracking-error grid passes as a grid, but not as the next tab while its pill is on."""
+    grid = TabLayout("tracking error", "grid", (7,))
+    image = _page()
+    for k, cell in enumerate(_grid_cells(7)):
+        _draw_series(image, cell, planner_rgb(k % 2))
+    bar = _bar_with_pill(image, 6)
+    assert tab_problems(image, grid, 6, bar, planners=2) == []
+    wrong = tab_problems(image, grid, 7, bar, planners=2)
+    assert wrong == ["the viewer shows tab 7, not tab 8 (tracking error)"]
+    unselected = _page()  # no pill: only the first tab (the blueprint's active one) is on screen
+    for k, cell in enumerate(_grid_cells(7)):
+        _draw_series(unselected, cell, planner_rgb(k % 2))
+    bar = _bar_with_pill(unselected, None)
+    assert tab_problems(unselected, grid, 0, bar, planners=2) == []
+    assert tab_problems(unselected, grid, 1, bar, planners=2)[0].startswith("the viewer shows tab none")
