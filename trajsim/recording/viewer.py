@@ -51,9 +51,11 @@ CHROMIUM_ARGS = (
 )
 VIEWPORT = (1280, 800)
 """The browser's viewport (CSS px) for screenshots a reviewer reads (`trajsim bench --viewer`)."""
-TEST_VIEWPORT = (960, 600)
-"""A smaller one for the suite: SwiftShader's time per frame grows with the pixels drawn
-(~2x from 960 x 600 to 1280 x 800, measured), and a tab costs about one frame."""
+TEST_VIEWPORT = (800, 500)
+"""A smaller one for the suite: SwiftShader's time per frame grows with the pixels drawn, and a
+tab costs about one frame (quickstart's seven tabs after the overview: 30 s at 960 x 600,
+23 s at 800 x 500, measured on 2 busy cores); a plot is still ~200 x 200 px, room for its checks.
+Opening the file costs ~25 s at any size (the viewer ingesting 15 MB while drawing)."""
 TOP_PANEL_PX = 36  # the viewer's top panel, and below, the tab bar (CSS px, at any viewport)
 TIME_PANEL_PX = 36  # the collapsed time panel at the bottom
 _AXIS_RGB = ((230, 40, 40), (40, 200, 40), (40, 80, 230))  # recording.geometry's x, y, z colours
