@@ -28,13 +28,29 @@ _SPATIAL = ["$origin/arm/**", "$origin/ee/path/**", "$origin/ee/frames"]
 
 # From the front, to the right and above, as a photograph of an arm on a table is taken.
 _EYE_DIRECTION = np.array([1.0, -1.3, 0.8]) / np.linalg.norm([1.0, -1.3, 0.8])
+_FOV_Y_RAD = np.deg2rad(55.0)  # Rerun's 3D eye: vertical field of view (re_view_spatial `Eye`)
+_FILL = 0.85  # of the view's half-width and half-height the framed box reaches
+_BODY_RADIUS_M = 0.06  # the box holds body origins; a link's geometry reaches about this beyond
+_SCREEN_PX = (1280, 800)  # a laptop's browser: the overview's panes at this size set their aspect
+_PANELS_PX = 100  # the viewer's top panel, tab bar and time panel (measured: 3D 560 of 700 px at 4/5)
 
 
-def eye_pose(results: Sequence[PlannerResult]) -> tuple[np.ndarray, np.ndarray] | None:
-    """Camera position and look target (m) that frame the whole arm from its reach over the run:
-    the box holding every body origin of every planner's log, the base included, seen from 2.2
-    times its size (a 3D view's default eye frames the scene's bounding box, which the
-    end-effector paths and frames grow, and the arm shrinks in)."""
+def overview_aspect(columns: int, share_3d: float) -> float:
+    """Width over height of a 3D view in an overview of `columns` equal columns, where the 3D
+    view takes `share_3d` of its column's height, on a `_SCREEN_PX` viewer (a wider screen
+    only gives the view more room sideways)."""
+    width, height = _SCREEN_PX
+    return (width / max(columns, 1)) / (share_3d * (height - _PANELS_PX))
+
+
+def eye_pose(results: Sequence[PlannerResult], aspect: float = 1.0) -> tuple[np.ndarray, np.ndarray] | None:
+    """Camera position and look target (m) that frame the whole arm from its reach over the run
+    in a view `aspect` (width / height) wide: the box holding every body origin of every
+    planner's log and the base, grown by a link's radius, seen from `_EYE_DIRECTION` from just
+    far enough that each corner lies within `_FILL` of the view's half-height and half-width
+    (Rerun's field of view is vertical: a narrow pane sees less sideways, so the eye backs
+    off for it). A 3D view's default eye frames the scene's bounding box, which the
+    end-effector paths and frames grow, and the arm shrinks in."""
     logs = [r.log for r in results if has_log(r)]
     if not logs:
         return None
@@ -42,13 +58,24 @@ def eye_pose(results: Sequence[PlannerResult]) -> tuple[np.ndarray, np.ndarray] 
     lo = np.minimum(np.min([f.min(axis=0) for f in flat], axis=0), 0.0)  # the base at the origin
     hi = np.maximum(np.max([f.max(axis=0) for f in flat], axis=0), 0.0)
     centre = 0.5 * (lo + hi)
-    size = max(float(np.max(hi - lo)), 0.2)  # a few cm of arm still needs some room around it
-    return centre + 2.2 * size * _EYE_DIRECTION, centre
+    half = np.maximum(0.5 * (hi - lo) + _BODY_RADIUS_M, 0.1)  # a few cm of arm still needs room
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    right = np.cross(-_EYE_DIRECTION, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, -_EYE_DIRECTION)
+    tan_y = _FILL * np.tan(0.5 * _FOV_Y_RAD)
+    # a corner at depth D - p.d from the eye and offsets p.r, p.u is inside when both are within
+    # tan_x and tan_y of its depth: D >= p.d + |p.r| / tan_x and D >= p.d + |p.u| / tan_y
+    need = corners @ _EYE_DIRECTION + np.maximum(np.abs(corners @ right) / (tan_y * aspect),
+                                                  np.abs(corners @ up) / tan_y)  # fmt: skip
+    return centre + float(need.max()) * _EYE_DIRECTION, centre
 
 
-def eye_controls(results: Sequence[PlannerResult]) -> rrb.archetypes.EyeControls3D | None:
+def eye_controls(
+    results: Sequence[PlannerResult], aspect: float = 1.0
+) -> rrb.archetypes.EyeControls3D | None:
     """`eye_pose` as the 3D views' eye, z up."""
-    pose = eye_pose(results)
+    pose = eye_pose(results, aspect)
     if pose is None:
         return None
     return rrb.archetypes.EyeControls3D(position=pose[0], look_target=pose[1], eye_up=[0.0, 0.0, 1.0])
@@ -149,7 +176,8 @@ def build_blueprint(
     logged = logged or {}
     roots = [planner_root(r.label) for r in results]
     drawn = [(r, root) for r, root in zip(results, roots, strict=True) if has_log(r)]
-    eye = eye_controls(results)
+    events = any(logged.get(r.label, Logged()).events for r, _ in drawn)
+    eye = eye_controls(results, overview_aspect(len(results) + 1, 4 / (5 + 2 * events)))
     columns = []
     for r, root in zip(results, roots, strict=True):
         panes: list[tuple[rrb.View, int]] = (

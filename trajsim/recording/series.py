@@ -7,10 +7,11 @@ two `Scalars` instances, the reference (0) and the simulation (1), styled by one
 torque computed at fewer samples) they are the children `.../{joint}/ref` and
 `.../{joint}/actual`. Also per joint: `{r}/joints/tracking_error/{joint}`
 ($q_{ref} - q$, rad) with its child `window` (the residual-vibration window, two
-lines at the error's least and greatest value there), and with elastic joints
-`{r}/joints/deflection/{joint}` ($q - q_{motor}$, rad). The limits, shared by all
-planners, are `/limits/{quantity}/{joint}`: two rows spanning the run, an instance
-per finite bound (lower, upper), absent for a joint without the limit.
+lines at the error's least and greatest value there, named as the planner: one legend
+entry each), and with elastic joints `{r}/joints/deflection/{joint}` ($q - q_{motor}$,
+rad). The limits, shared by all planners, are `/limits/{quantity}/{joint}`: two rows
+spanning the run, an instance per finite bound (lower, upper; both named "limit", one
+legend entry), absent for a joint without the limit.
 
 Why so: the viewer applies a `SeriesLines.visible_series` default or override to
 every instance of an entity alike (its first value), so no view can pick joint j
@@ -269,9 +270,9 @@ def log_joint_errors(
     if k0 is not None:
         window = error[k0:]
         bounds = np.stack([np.tile(window.min(axis=0), (2, 1)), np.tile(window.max(axis=0), (2, 1))], axis=-1)
-        style = series_style((planner_rgb(index, reference=True),) * 2,
-                             (f"{label} window min", f"{label} window max"),
-                             (2.0, 2.0))  # fmt: skip
+        # Named as the planner's error line: the legend shares one entry between series of one
+        # name, so the first plot's legend lists the planners only and covers less of its data.
+        style = series_style((planner_rgb(index, reference=True),) * 2, (label, label), (2.0, 2.0))
         batches.add_joints([f"{e}/window" for e in entities], log.t[[k0, -1]], bounds, style)
     if is_elastic(log):
         entities = [f"{root}/joints/deflection/{p}" for p in parts]
@@ -290,8 +291,8 @@ def log_limits(
     for quantity in QUANTITIES:
         lower, upper = (np.asarray(b, dtype=float) for b in limit_bounds(limits, quantity))
         for j, part in enumerate(parts):
-            bounds = [(b[j], f"{which} limit") for b, which in ((lower, "lower"), (upper, "upper"))
-                      if np.isfinite(b[j])]  # fmt: skip
+            # one name for both: the legend shares one entry between items of the same name
+            bounds = [(b[j], "limit") for b in (lower, upper) if np.isfinite(b[j])]
             if not bounds:
                 continue
             values, names = zip(*bounds, strict=True)
