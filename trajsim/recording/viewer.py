@@ -9,6 +9,9 @@ pane passes when a series colour (the planner palette, the x/y/z colours) reache
 most of its width (a legend's dots do not); a 3D pane when a solid patch of it differs from
 its background (the arm; the paths are left out by colour). A pane that draws nothing, a
 joint plot left empty because another drew every joint, or a recording with no tabs fails.
+Before the panes, a screenshot must show the tab it is checked as: the clicked tab's label
+on the tab bar's selection pill (`selected_tab`), so a click the busy viewer did not take
+is sent again instead of the previous tab's panes being checked as this one's.
 
 Chromium is the Debian `chromium` package (not Playwright's download), driven by Playwright
 from PyPI, rendering with SwiftShader (no GPU). The viewer's own calls to the internet
