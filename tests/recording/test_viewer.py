@@ -9,7 +9,9 @@ pixel checks themselves are tested here on drawn images, with or without a brows
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
+from time import monotonic
 
 import numpy as np
 import pytest
@@ -22,6 +24,7 @@ from trajsim.recording.viewer import (
     TEST_VIEWPORT,
     TIME_PANEL_PX,
     VIEWPORT,
+    _visit,
     browser_missing,
     check_tab,
     screenshot_tabs,
@@ -184,3 +187,38 @@ def test_a_tab_passes_only_when_it_is_the_one_on_screen() -> None:
     bar = _bar_with_pill(unselected, None)
     assert tab_problems(unselected, grid, 0, bar, planners=2) == []
     assert tab_problems(unselected, grid, 1, bar, planners=2)[0].startswith("the viewer shows tab none")
+
+
+class _LosingPage:
+    """A stand-in for the browser page whose viewer drops the first `lost` clicks: it shows the
+    previous tab (pill on 6) until a click is taken, then the clicked one (pill on 7)."""
+
+    def __init__(self, lost: int) -> None:
+        self.clicks, self.lost = 0, lost
+        self.before, self.after = _page(), _page()
+        for image, pill in ((self.before, 6), (self.after, 7)):
+            for k, cell in enumerate(_grid_cells(7)):
+                _draw_series(image, cell, planner_rgb(k % 2))
+            self.bar = _bar_with_pill(image, pill)
+
+    def evaluate(self, script: str, args) -> None:
+        self.clicks += 1
+
+    def screenshot(self) -> bytes:
+        from PIL import Image
+
+        out = io.BytesIO()
+        Image.fromarray(self.after if self.clicks > self.lost else self.before).save(out, format="PNG")
+        return out.getvalue()
+
+
+def test_a_lost_click_is_sent_again_once_the_viewer_is_idle_on_the_previous_tab() -> None:
+    page = _LosingPage(lost=1)
+    grid = TabLayout("end effector", "grid", (7,))  # drawn as a grid like the tab before it
+    image, problems = _visit(page, grid, 7, page.bar, planners=2, deadline=monotonic() + 60.0)
+    assert problems == [] and page.clicks == 2
+    assert np.array_equal(image, page.after)
+    # a viewer that never takes the click fails on the tab it shows, never passes as the next one
+    stuck = _LosingPage(lost=10**9)
+    image, problems = _visit(stuck, grid, 7, stuck.bar, planners=2, deadline=monotonic() + 1.0)
+    assert problems == ["the viewer shows tab 7, not tab 8 (end effector)"] and stuck.clicks > 1
