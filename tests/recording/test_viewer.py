@@ -9,7 +9,9 @@ pixel checks themselves are tested here on drawn images, with or without a brows
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
+from time import monotonic
 
 import numpy as np
 import pytest
@@ -22,10 +24,13 @@ from trajsim.recording.viewer import (
     TEST_VIEWPORT,
     TIME_PANEL_PX,
     VIEWPORT,
+    _visit,
     browser_missing,
     check_tab,
     screenshot_tabs,
+    selected_tab,
     tab_bar,
+    tab_problems,
 )
 from trajsim.scenario import load_scenario
 
@@ -57,12 +62,6 @@ def test_every_tab_of_quickstart_draws_in_the_web_viewer(quickstart_rrd, tmp_pat
     shots = screenshot_tabs(path, tmp_path, tabs, drawn, timeout_s=240.0, viewport=TEST_VIEWPORT)
     assert [s.tab.name for s in shots] == [t.name for t in tabs]  # every tab visited
     failed = {s.tab.name: s.problems for s in shots if s.problems}
-    if failed:  # a click the busy software-rendered viewer lost (seen on a loaded machine): a second,
-        # whole visit with the same checks; a layout that does not draw fails both
-        print(f"viewer: first visit failed {failed}; visiting again")
-        again = tmp_path / "again"
-        shots = screenshot_tabs(path, again, tabs, drawn, timeout_s=240.0, viewport=TEST_VIEWPORT)
-        failed = {s.tab.name: s.problems for s in shots if s.problems}
     assert not failed, f"{failed} (screenshots in {tmp_path})"
 
 
@@ -149,3 +148,77 @@ def test_tab_bar_finds_each_label_and_none_on_a_loading_page() -> None:
         image[45:57, x0 + 44 : x0 + 62] = 40
     row, labels = tab_bar(image)
     assert 45 <= row <= 57 and [a for a, _ in labels] == list(starts)
+
+
+def _bar_with_pill(image: np.ndarray, pill: int | None, rgb=(24, 106, 221)):
+    """Eight labels (strokes of text) on the tab bar's row of `image`, label `pill` white on a
+    blue pill, the others grey; returns the bar (row, labels) as `tab_bar` reads it."""
+    labels = [(10 + 90 * k, 70 + 90 * k) for k in range(8)]
+    for k, (a, b) in enumerate(labels):
+        if k == pill:
+            image[BAR_ROW - 10 : BAR_ROW + 10, a - 6 : b + 6] = rgb
+        image[BAR_ROW - 5 : BAR_ROW + 5, a:b:4] = 255 if k == pill else 90
+    return BAR_ROW, labels
+
+
+def test_selected_tab_is_the_label_on_the_selection_pill() -> None:
+    for pill in (None, 0, 3, 7):
+        image = _page()
+        row, labels = _bar_with_pill(image, pill)
+        assert selected_tab(image, row, labels) == pill
+    lighter = _page()  # the pill's colour under the pointer and away from it: still the pill
+    row, labels = _bar_with_pill(lighter, 5, rgb=(90, 150, 235))
+    assert selected_tab(lighter, row, labels) == 5
+
+
+def test_a_tab_passes_only_when_it_is_the_one_on_screen() -> None:
+    """A drawn tracking-error grid passes as a grid, but not as the next tab while its pill is on."""
+    grid = TabLayout("tracking error", "grid", (7,))
+    image = _page()
+    for k, cell in enumerate(_grid_cells(7)):
+        _draw_series(image, cell, planner_rgb(k % 2))
+    bar = _bar_with_pill(image, 6)
+    assert tab_problems(image, grid, 6, bar, planners=2) == []
+    wrong = tab_problems(image, grid, 7, bar, planners=2)
+    assert wrong == ["the viewer shows tab 7, not tab 8 (tracking error)"]
+    unselected = _page()  # no pill: only the first tab (the blueprint's active one) is on screen
+    for k, cell in enumerate(_grid_cells(7)):
+        _draw_series(unselected, cell, planner_rgb(k % 2))
+    bar = _bar_with_pill(unselected, None)
+    assert tab_problems(unselected, grid, 0, bar, planners=2) == []
+    assert tab_problems(unselected, grid, 1, bar, planners=2)[0].startswith("the viewer shows tab none")
+
+
+class _LosingPage:
+    """A stand-in for the browser page whose viewer drops the first `lost` clicks: it shows the
+    previous tab (pill on 6) until a click is taken, then the clicked one (pill on 7)."""
+
+    def __init__(self, lost: int) -> None:
+        self.clicks, self.lost = 0, lost
+        self.before, self.after = _page(), _page()
+        for image, pill in ((self.before, 6), (self.after, 7)):
+            for k, cell in enumerate(_grid_cells(7)):
+                _draw_series(image, cell, planner_rgb(k % 2))
+            self.bar = _bar_with_pill(image, pill)
+
+    def evaluate(self, script: str, args) -> None:
+        self.clicks += 1
+
+    def screenshot(self) -> bytes:
+        from PIL import Image
+
+        out = io.BytesIO()
+        Image.fromarray(self.after if self.clicks > self.lost else self.before).save(out, format="PNG")
+        return out.getvalue()
+
+
+def test_a_lost_click_is_sent_again_once_the_viewer_is_idle_on_the_previous_tab() -> None:
+    page = _LosingPage(lost=1)
+    grid = TabLayout("end effector", "grid", (7,))  # drawn as a grid like the tab before it
+    image, problems = _visit(page, grid, 7, page.bar, planners=2, deadline=monotonic() + 60.0)
+    assert problems == [] and page.clicks == 2
+    assert np.array_equal(image, page.after)
+    # a viewer that never takes the click fails on the tab it shows, never passes as the next one
+    stuck = _LosingPage(lost=10**9)
+    image, problems = _visit(stuck, grid, 7, stuck.bar, planners=2, deadline=monotonic() + 1.0)
+    assert problems == ["the viewer shows tab 7, not tab 8 (end effector)"] and stuck.clicks > 1
