@@ -47,45 +47,47 @@ def union_pieces(p0, v0, a0, durations, jerks, total_s: float):
         p0, v0, a0: start states (dof,).
         durations, jerks: (dof, K) segment durations (s, >= 0) and jerks (rad/s^3).
         total_s: the common duration; every joint's durations sum to it (to rounding).
+
+    For one small motion the count of numpy calls, not their size, sets the cost: the states,
+    bounds and jerks are one array gathered in one step, laid out (piece, joint) as the result.
     """
     durations = np.maximum(np.asarray(durations, float), 0.0)
-    jerks = np.asarray(jerks, float)
     dof, k = durations.shape
-    # p, v, a at every segment start, and the segment bounds: one array, gathered in one step below
-    state = np.empty((4, dof, k + 1))
-    integrate(p0, v0, a0, durations, jerks, out=state[:3])
+    # p, v, a at every segment start, the segment bounds and the jerks (0 after the last segment)
+    state = np.empty((5, dof, k + 1))
+    integrate(p0, v0, a0, durations, np.asarray(jerks, float), out=state[:3])
     bounds = state[3]
     bounds[:, 0] = 0.0
     np.cumsum(durations, axis=1, out=bounds[:, 1:])
-    tol = 1e-12 * max(total_s, 1.0)
-    inner = np.sort(bounds[:, 1:-1].ravel())
-    inner = inner[(inner > tol) & (inner < total_s - tol)]
-    # Merge boundaries closer than `tol`: such slivers are rounding, not motion.
-    keep = [0.0]
-    for t in inner.tolist():
-        if t - keep[-1] > tol:
-            keep.append(t)
-    keep.append(total_s)
-    x = np.array(keep)
+    state[4, :, :k] = jerks
+    state[4, :, k] = 0.0
+    x = np.array(_merged_breakpoints(bounds[:, 1:-1].ravel().tolist(), total_s))
     start = x[:-1]
     mid = 0.5 * (start + x[1:])
-    # Every joint's segment under each piece: the count of its bounds <= the piece's middle, less one.
-    # A bound b is <= mid[i] from i = searchsorted(mid, b) on, so the counts are a running sum.
-    m = mid.size
-    first = np.searchsorted(mid, bounds.ravel()) + np.repeat(np.arange(0, dof * (m + 1), m + 1), k + 1)
-    s = np.cumsum(np.bincount(first, minlength=dof * (m + 1)).reshape(dof, m + 1)[:, :m], axis=1)
-    s = np.minimum(s - 1, k - 1)
-    flat = s + np.arange(0, dof * (k + 1), k + 1)[:, None]
-    p_s, v_s, a_s, b_s = state.reshape(4, -1)[:, flat]
-    j = jerks.ravel()[flat - np.arange(dof)[:, None]]
-    h = start - b_s
+    # Every joint's segment under each piece (m, dof): the count of its inner bounds <= the piece's middle.
+    s = np.minimum((bounds[None, :, 1:] <= mid[:, None, None]).sum(axis=2), k - 1)
+    s += np.arange(0, dof * (k + 1), k + 1)
+    p_s, v_s, a_s, b_s, j = state.reshape(5, -1)[:, s]
+    h = start[:, None] - b_s
     hj = h * j
-    out = np.empty((4, dof, x.size - 1))
+    out = np.empty((4, x.size - 1, dof))
     np.divide(j, 6, out=out[0])
     out[1] = (a_s + hj) / 2
     out[2] = v_s + h * (a_s + hj / 2)
     out[3] = p_s + h * (v_s + h * (a_s / 2 + hj / 6))
-    return x, out.transpose(0, 2, 1).copy()
+    return x, out
+
+
+def _merged_breakpoints(inner: list[float], total_s: float) -> list[float]:
+    """0, the sorted inner bounds and `total_s`, bounds closer than rounding (1e-12 relative) merged."""
+    tol = 1e-12 * max(total_s, 1.0)
+    keep = [0.0]
+    end = total_s - tol
+    for t in sorted(inner):
+        if tol < t < end and t - keep[-1] > tol:  # such slivers are rounding, not motion
+            keep.append(t)
+    keep.append(total_s)
+    return keep
 
 
 def position_range(x: np.ndarray, coeffs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

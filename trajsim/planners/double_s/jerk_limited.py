@@ -43,6 +43,7 @@ from numpy.typing import ArrayLike
 from trajsim.errors import PlannerError
 from trajsim.limits import JointLimits
 from trajsim.planners._jerk_segments import position_range, union_pieces
+from trajsim.planners.double_s import _one_motion as one_
 from trajsim.planners.double_s import _sync as sync_
 from trajsim.planners.double_s import _via as via_
 from trajsim.planners.registry import register
@@ -81,7 +82,7 @@ def _limit_vectors(limits: JointLimits, dof: int) -> tuple[np.ndarray, np.ndarra
     out = []
     for name in ("velocity", "acceleration", "jerk"):
         v = np.asarray(getattr(limits, name), float)
-        if not np.all(np.isfinite(v)):
+        if not np.isfinite(v).all():
             raise ValueError(f"`{name}` limits must be finite for double_s, got {v.tolist()}")
         out.append(v)
     return out[0], out[1], out[2]
@@ -143,9 +144,11 @@ def _validated(task: JointTask, limits: JointLimits, sync: str, duration: float 
         raise ValueError(
             f"`accelerations` must be zero at every waypoint for double_s, got {task.accelerations.tolist()}"
         )
-    vel = np.zeros_like(task.waypoints) if task.velocities is None else task.velocities
+    if task.velocities is None:  # at rest: within the (positive) limits
+        return np.zeros_like(task.waypoints), vmax, amax, jmax
+    vel = task.velocities
     over = np.abs(vel) > vmax * (1 + 1e-12)
-    if np.any(over):
+    if over.any():
         i, j = np.argwhere(over)[0]
         raise ValueError(
             f"`velocities` row {i} joint {j} is {vel[i, j]} rad/s, above the "
@@ -209,8 +212,12 @@ def double_s(
 def _chain(task: JointTask, limits: JointLimits, vel, vmax, amax, jmax, sync, duration):
     """One segment per pair of waypoints, passing each at its row of `vel`; position limits checked."""
     wp = task.waypoints
+    pieces = None
     if sync == "time" and duration is None:  # every segment in one batched solve
-        pieces = _batch_pieces(wp[:-1], wp[1:], vel[:-1], vel[1:], vmax, amax, jmax)
+        if wp.shape[0] == 2:  # one motion: in floats where `_one_motion` takes it
+            pieces = _one_pieces(wp, vel, vmax, amax, jmax)
+        if pieces is None:
+            pieces = _batch_pieces(wp[:-1], wp[1:], vel[:-1], vel[1:], vmax, amax, jmax)
     else:
         pieces = [plan_segment(wp[k], wp[k + 1], vel[k], vel[k + 1], vmax, amax, jmax,
                                sync=sync, duration=duration) for k in range(wp.shape[0] - 1)]
@@ -223,28 +230,47 @@ def _chain(task: JointTask, limits: JointLimits, vel, vmax, amax, jmax, sync, du
             cs.append(c)
             t0 += float(x[-1])
         x, c = np.concatenate(xs), np.concatenate(cs, axis=1)
-    if not vel.any():
-        # At rest at every waypoint each segment's velocity keeps one sign (0 -> x -> 0, x of the
-        # displacement's sign), so the positions stay between the waypoints: the range is exact.
-        lo, hi = wp.min(axis=0), wp.max(axis=0)
-    else:
-        lo, hi = _outer_range(x, c)
-    tol = 1e-9 * (1.0 + np.abs(wp).max())
-    out = (lo < limits.position_lower - tol) | (hi > limits.position_upper + tol)
-    if vel.any() and out.any():  # the outer bound touches a limit: the exact range decides
-        lo, hi = position_range(x, c)
-        out = (lo < limits.position_lower - tol) | (hi > limits.position_upper + tol)
-    if out.any():
-        j = int(np.argmax(out))
-        raise PlannerError(
-            f"double_s leaves the joint range of joint {j}: reaches [{lo[j]:.6g}, {hi[j]:.6g}] rad, "
-            f"limits [{limits.position_lower[j]:.6g}, {limits.position_upper[j]:.6g}] rad"
-        )
+    _check_range(wp, vel, x, c, limits)
     if len(pieces) > 1:  # a chain's breakpoints are offset by sums: checked as any others
         return JerkLimitedTrajectory(x, c, sync)
     if not np.isfinite(c).all():  # finite by construction: this guards that promise
         raise PlannerError("double_s built non-finite cubic pieces (a bug: please report the task)")
     return JerkLimitedTrajectory._unchecked(x, c)._with_sync(sync)
+
+
+def _check_range(wp: np.ndarray, vel: np.ndarray, x: np.ndarray, c: np.ndarray, limits: JointLimits) -> None:
+    """Raise `PlannerError` if the motion leaves the joint range (beyond 1e-9 of rounding)."""
+    lower, upper = limits.position_lower, limits.position_upper
+    tol = 1e-9 * (1.0 + np.abs(wp).max())
+    moving = vel.any()
+    if not moving:
+        # At rest at every waypoint each segment's velocity keeps one sign (0 -> x -> 0, x of the
+        # displacement's sign), so the positions stay between the waypoints: the range is exact.
+        lo, hi = wp.min(axis=0), wp.max(axis=0)
+    else:
+        lo, hi = _outer_range(x, c)
+    out = (lo < lower - tol) | (hi > upper + tol)
+    if moving and out.any():  # the outer bound touches a limit: the exact range decides
+        lo, hi = position_range(x, c)
+        out = (lo < lower - tol) | (hi > upper + tol)
+    if out.any():
+        j = int(np.argmax(out))
+        raise PlannerError(
+            f"double_s leaves the joint range of joint {j}: reaches [{lo[j]:.6g}, {hi[j]:.6g}] rad, "
+            f"limits [{lower[j]:.6g}, {upper[j]:.6g}] rad"
+        )
+
+
+def _one_pieces(wp: np.ndarray, vel: np.ndarray, vmax, amax, jmax) -> list | None:
+    """`_batch_pieces` of one two-waypoint motion, solved in floats (`_one_motion`); None where it does not
+    apply (the batch path then decides), else the same breakpoints and coefficients."""
+    (q0, q1), (v0, v1) = wp.tolist(), vel.tolist()
+    got = one_.plan(q0, q1, v0, v1, vmax.tolist(), amax.tolist(), jmax.tolist(), 1.0 - _MARGIN,
+                    _MIN_DURATION_S)
+    if got is None:
+        return None
+    t, v0c, durations, jerks = got
+    return [union_pieces(wp[0], v0c, 0.0, np.array(durations), np.array(jerks), t)]
 
 
 def _outer_range(x: np.ndarray, coeffs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
