@@ -64,10 +64,10 @@ def union_pieces(p0, v0, a0, durations, jerks, total_s: float):
     x = np.array(_merged_breakpoints(bounds[:, 1:-1].ravel().tolist(), total_s))
     start = x[:-1]
     mid = 0.5 * (start + x[1:])
-    # Every joint's segment under each piece (m, dof): the count of its inner bounds <= the piece's middle.
-    s = np.minimum((bounds[None, :, 1:] <= mid[:, None, None]).sum(axis=2), k - 1)
-    s += np.arange(0, dof * (k + 1), k + 1)
-    p_s, v_s, a_s, b_s, j = state.reshape(5, -1)[:, s]
+    # Every joint's segment under each piece: the count of its bounds 1..k-1 <= the piece's middle
+    # (the pieces innermost: numpy's loops are then long, not many).
+    s = (bounds[:, 1:k, None] <= mid).sum(axis=1) + np.arange(0, dof * (k + 1), k + 1)[:, None]
+    p_s, v_s, a_s, b_s, j = state.reshape(5, -1)[:, s.T]
     h = start[:, None] - b_s
     hj = h * j
     out = np.empty((4, x.size - 1, dof))

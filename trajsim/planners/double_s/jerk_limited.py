@@ -241,8 +241,10 @@ def _chain(task: JointTask, limits: JointLimits, vel, vmax, amax, jmax, sync, du
 def _check_range(wp: np.ndarray, vel: np.ndarray, x: np.ndarray, c: np.ndarray, limits: JointLimits) -> None:
     """Raise `PlannerError` if the motion leaves the joint range (beyond 1e-9 of rounding)."""
     lower, upper = limits.position_lower, limits.position_upper
-    tol = 1e-9 * (1.0 + np.abs(wp).max())
     moving = vel.any()
+    if not moving and _inside_at_rest(wp, lower, upper):
+        return
+    tol = 1e-9 * (1.0 + np.abs(wp).max())
     if not moving:
         # At rest at every waypoint each segment's velocity keeps one sign (0 -> x -> 0, x of the
         # displacement's sign), so the positions stay between the waypoints: the range is exact.
@@ -259,6 +261,15 @@ def _check_range(wp: np.ndarray, vel: np.ndarray, x: np.ndarray, c: np.ndarray, 
             f"double_s leaves the joint range of joint {j}: reaches [{lo[j]:.6g}, {hi[j]:.6g}] rad, "
             f"limits [{lower[j]:.6g}, {upper[j]:.6g}] rad"
         )
+
+
+def _inside_at_rest(wp: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
+    """`_check_range`'s test of a motion at rest at every waypoint, in floats: for a small motion a
+    handful of array calls cost more than the loop."""
+    rows = wp.tolist()
+    tol = 1e-9 * (1.0 + max(abs(q) for row in rows for q in row))
+    return all(lo - tol <= min(col) and max(col) <= hi + tol
+               for col, lo, hi in zip(zip(*rows, strict=True), lower.tolist(), upper.tolist(), strict=True))
 
 
 def _one_pieces(wp: np.ndarray, vel: np.ndarray, vmax, amax, jmax) -> list | None:
