@@ -20,8 +20,9 @@ import numpy as np
 def integrate(p0, v0, a0, durations, jerks, out: np.ndarray | None = None):
     """Start states (p, v, a), each (dof, K + 1), of every segment and the end (into `out` (3, dof, K + 1)).
 
-    Running sums of per-segment increments: numpy's `cumsum` adds in order, as a loop over the
-    segments would (the same floats), in a dozen array operations whatever K.
+    Running sums of per-segment increments: numpy's `add.accumulate` (`cumsum` without its Python
+    wrapper) adds in order, as a loop over the segments would (the same floats), in a dozen array
+    operations whatever K.
     """
     h, j = durations, jerks
     dof, k = h.shape
@@ -29,14 +30,14 @@ def integrate(p0, v0, a0, durations, jerks, out: np.ndarray | None = None):
     hj = h * j
     a[:, 0] = a0
     a[:, 1:] = hj
-    np.cumsum(a, axis=1, out=a)
+    np.add.accumulate(a, axis=1, out=a)
     a_s = a[:, :-1]
     v[:, 0] = v0
     v[:, 1:] = h * (a_s + hj / 2)
-    np.cumsum(v, axis=1, out=v)
+    np.add.accumulate(v, axis=1, out=v)
     p[:, 0] = p0
     p[:, 1:] = h * (v[:, :-1] + h * (a_s / 2 + hj / 6))
-    np.cumsum(p, axis=1, out=p)
+    np.add.accumulate(p, axis=1, out=p)
     return p, v, a
 
 
@@ -58,7 +59,7 @@ def union_pieces(p0, v0, a0, durations, jerks, total_s: float):
     integrate(p0, v0, a0, durations, np.asarray(jerks, float), out=state[:3])
     bounds = state[3]
     bounds[:, 0] = 0.0
-    np.cumsum(durations, axis=1, out=bounds[:, 1:])
+    np.add.accumulate(durations, axis=1, out=bounds[:, 1:])
     state[4, :, :k] = jerks
     state[4, :, k] = 0.0
     x = np.array(_merged_breakpoints(bounds[:, 1:-1].ravel().tolist(), total_s))
@@ -66,7 +67,7 @@ def union_pieces(p0, v0, a0, durations, jerks, total_s: float):
     mid = 0.5 * (start + x[1:])
     # Every joint's segment under each piece: the count of its bounds 1..k-1 <= the piece's middle
     # (the pieces innermost: numpy's loops are then long, not many).
-    s = (bounds[:, 1:k, None] <= mid).sum(axis=1) + np.arange(0, dof * (k + 1), k + 1)[:, None]
+    s = np.add.reduce(bounds[:, 1:k, None] <= mid, axis=1) + np.arange(0, dof * (k + 1), k + 1)[:, None]
     p_s, v_s, a_s, b_s, j = state.reshape(5, -1)[:, s.T]
     h = start[:, None] - b_s
     hj = h * j
