@@ -16,13 +16,13 @@ from __future__ import annotations
 from trajsim.planners.double_s import _scalar as scalar
 from trajsim.planners.double_s import _scalar_moving as moving
 from trajsim.planners.double_s import _scalar_near as near_
-from trajsim.planners.double_s._sync import SCALAR_MAX_ROWS
+from trajsim.planners.double_s import _sync as sync_
 
 
 def _rows(q0, q1, v0, v1, vmax, amax, jmax, keep: float):
     """Normalised rows (D, v0, vf, vmax, tu, jmax, near) and the clipped physical v0, as `_sync._Rows`;
     `near`: a moving row that is not far (`_scalar_moving.is_far`). None if there are too many rows."""
-    if len(q0) > SCALAR_MAX_ROWS:
+    if len(q0) > sync_.SCALAR_MAX_ROWS:  # read here: tests switch the scalar paths off by it
         return None
     rows, v0c = [], []
     for a, b, s0, s1, vm, am, jm in zip(q0, q1, v0, v1, vmax, amax, jmax, strict=True):
