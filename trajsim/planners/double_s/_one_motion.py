@@ -20,7 +20,7 @@ from trajsim.planners.double_s import _sync as sync_
 
 
 def _rows(q0, q1, v0, v1, vmax, amax, jmax, keep: float):
-    """Normalised rows (D, v0, vf, vmax, tu, jmax, near) and the clipped physical v0, as `_sync._Rows`;
+    """Normalised rows (D, v0, vf, vmax, tu, jmax, vu, near) and the clipped physical v0, as `_sync._Rows`;
     `near`: a moving row that is not far (`_scalar_moving.is_far`). None if there are too many rows."""
     if len(q0) > sync_.SCALAR_MAX_ROWS:  # read here: tests switch the scalar paths off by it
         return None
@@ -31,14 +31,16 @@ def _rows(q0, q1, v0, v1, vmax, amax, jmax, keep: float):
         tu = am / jm
         vu = am * am / jm
         d, n0, n1, nvm = (b - a) / (vu * tu), s0 / vu, s1 / vu, vm / vu
-        rows.append((d, n0, n1, nvm, tu, jm, (n0 != 0.0 or n1 != 0.0) and not moving.is_far(d, n0, n1, nvm)))
+        near = (n0 != 0.0 or n1 != 0.0) and not moving.is_far(d, n0, n1, nvm)
+        rows.append((d, n0, n1, nvm, tu, jm, vu, near))
         v0c.append(s0)
     return rows, v0c
 
 
 def plan(q0, q1, v0, v1, vmax, amax, jmax, keep: float, t_min: float):
-    """(T, clipped v0, durations, jerks): the common duration (s), and per row 7 segment durations (s)
-    and jerks of the time-synchronised motion; None where the batch path must decide.
+    """(T, clipped v0, durations, jerks, lengths): the common duration (s), and per row 7 segment
+    durations (s), jerks and a bound on the path length (`_path_length`, rad) of the
+    time-synchronised motion; None where the batch path must decide.
 
     Arguments are lists of floats, one per joint; the limits are shrunk by the factor `keep` and
     the boundary velocities clipped to them, as `jerk_limited._batch_pieces` does; T is at least
@@ -52,7 +54,7 @@ def plan(q0, q1, v0, v1, vmax, amax, jmax, keep: float, t_min: float):
         return None
     rows, v0c = got
     optima = []
-    for d, a, b, vm, tu, _, near in rows:
+    for d, a, b, vm, tu, _, _, near in rows:
         if near:
             optima.append(None)
             continue
@@ -65,8 +67,8 @@ def plan(q0, q1, v0, v1, vmax, amax, jmax, keep: float, t_min: float):
         return None
     t = max(max(known), t_min)
     tol = 1e-12 * max(t, 1.0)
-    durations, jerks = [], []
-    for (d, a, b, vm, tu, jm, near), opt in zip(rows, optima, strict=True):
+    durations, jerks, lengths = [], [], []
+    for (d, a, b, vm, tu, jm, vu, near), opt in zip(rows, optima, strict=True):
         if near:
             got = near_.fixed_time(d, a, b, vm, t / tu)
         elif abs(t - opt[2]) > tol:
@@ -79,4 +81,19 @@ def plan(q0, q1, v0, v1, vmax, amax, jmax, keep: float, t_min: float):
         dur, jerk = scalar.segments_between(got[0], got[1], a, b, tu, jm)
         durations.append(dur)
         jerks.append(jerk)
-    return t, v0c, durations, jerks
+        lengths.append(vu * _path_length(got[0], a, b, dur))
+    return t, v0c, durations, jerks, lengths
+
+
+def _path_length(x: float, v0: float, vf: float, dur) -> float:
+    r"""An upper bound on :math:`\int |v|\,dt` of the profile v0 -> x -> vf (normalised velocities, s).
+
+    A time-optimal change is point-symmetric in velocity, so between velocities of one sign it
+    covers their mean times its duration exactly; one that reverses covers at most its larger
+    speed times its duration. `jerk_limited` bounds the position range by it (an exact bound for
+    a motion that does not reverse).
+    """
+    total = abs(x) * dur[3]
+    for v, span in ((v0, dur[0] + dur[1] + dur[2]), (vf, dur[4] + dur[5] + dur[6])):
+        total += (0.5 * abs(v + x) if v * x >= 0.0 else max(abs(v), abs(x))) * span
+    return total

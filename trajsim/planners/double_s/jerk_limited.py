@@ -212,10 +212,10 @@ def double_s(
 def _chain(task: JointTask, limits: JointLimits, vel, vmax, amax, jmax, sync, duration):
     """One segment per pair of waypoints, passing each at its row of `vel`; position limits checked."""
     wp = task.waypoints
-    pieces = None
+    pieces = lengths = None
     if sync == "time" and duration is None:  # every segment in one batched solve
         if wp.shape[0] == 2:  # one motion: in floats where `_one_motion` takes it
-            pieces = _one_pieces(wp, vel, vmax, amax, jmax)
+            pieces, lengths = _one_pieces(wp, vel, vmax, amax, jmax) or (None, None)
         if pieces is None:
             pieces = _batch_pieces(wp[:-1], wp[1:], vel[:-1], vel[1:], vmax, amax, jmax)
     else:
@@ -230,7 +230,7 @@ def _chain(task: JointTask, limits: JointLimits, vel, vmax, amax, jmax, sync, du
             cs.append(c)
             t0 += float(x[-1])
         x, c = np.concatenate(xs), np.concatenate(cs, axis=1)
-    _check_range(wp, vel, x, c, limits)
+    _check_range(wp, vel, x, c, limits, lengths)
     if len(pieces) > 1:  # a chain's breakpoints are offset by sums: checked as any others
         return JerkLimitedTrajectory(x, c, sync)
     if not np.isfinite(c).all():  # finite by construction: this guards that promise
@@ -238,11 +238,17 @@ def _chain(task: JointTask, limits: JointLimits, vel, vmax, amax, jmax, sync, du
     return JerkLimitedTrajectory._unchecked(x, c)._with_sync(sync)
 
 
-def _check_range(wp: np.ndarray, vel: np.ndarray, x: np.ndarray, c: np.ndarray, limits: JointLimits) -> None:
-    """Raise `PlannerError` if the motion leaves the joint range (beyond 1e-9 of rounding)."""
+def _check_range(wp: np.ndarray, vel: np.ndarray, x: np.ndarray, c: np.ndarray, limits: JointLimits,
+                 lengths: list[float] | None = None) -> None:
+    """Raise `PlannerError` if the motion leaves the joint range (beyond 1e-9 of rounding).
+
+    `lengths`: bounds on each joint's path length (rad) of a two-waypoint motion, when known.
+    """
     lower, upper = limits.position_lower, limits.position_upper
     moving = vel.any()
     if not moving and _inside_at_rest(wp, lower, upper):
+        return
+    if lengths is not None and _inside_by_length(wp, lengths, lower, upper):
         return
     tol = 1e-9 * (1.0 + np.abs(wp).max())
     if not moving:
@@ -272,16 +278,33 @@ def _inside_at_rest(wp: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> boo
                for col, lo, hi in zip(zip(*rows, strict=True), lower.tolist(), upper.tolist(), strict=True))
 
 
+def _inside_by_length(wp: np.ndarray, lengths: list[float], lower: np.ndarray, upper: np.ndarray) -> bool:
+    r"""Whether a two-waypoint motion stays inside the limits by its path lengths L, in floats.
+
+    From :math:`q(t) = q_0 + \int_0^t v`, :math:`q \le q_0 + \int \max(v, 0) = q_0 + (D + L)/2`
+    and :math:`q \ge q_0 + (D - L)/2`: when these are inside (with a margin for rounding),
+    so is the motion, and `_check_range`'s exact test would say so; else that test decides.
+    """
+    (q0, q1) = rows = wp.tolist()
+    tol = 1e-9 * (1.0 + max(abs(q) for row in rows for q in row))
+    for a, b, length, lo, hi in zip(q0, q1, lengths, lower.tolist(), upper.tolist(), strict=True):
+        margin = 1e-12 * (1.0 + abs(a) + length)
+        low, high = a + 0.5 * ((b - a) - length), a + 0.5 * ((b - a) + length)
+        if low - margin < lo - tol or high + margin > hi + tol:
+            return False
+    return True
+
+
 def _one_pieces(wp: np.ndarray, vel: np.ndarray, vmax, amax, jmax) -> list | None:
-    """`_batch_pieces` of one two-waypoint motion, solved in floats (`_one_motion`); None where it does not
-    apply (the batch path then decides), else the same breakpoints and coefficients."""
+    """`_batch_pieces` of one two-waypoint motion, solved in floats (`_one_motion`), and its joints' path
+    length bounds; None where it does not apply (the batch path then decides)."""
     (q0, q1), (v0, v1) = wp.tolist(), vel.tolist()
     got = one_.plan(q0, q1, v0, v1, vmax.tolist(), amax.tolist(), jmax.tolist(), 1.0 - _MARGIN,
                     _MIN_DURATION_S)
     if got is None:
         return None
-    t, v0c, durations, jerks = got
-    return [union_pieces(wp[0], v0c, 0.0, np.array(durations), np.array(jerks), t)]
+    t, v0c, durations, jerks, lengths = got
+    return [union_pieces(wp[0], v0c, 0.0, np.array(durations), np.array(jerks), t)], lengths
 
 
 def _outer_range(x: np.ndarray, coeffs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
