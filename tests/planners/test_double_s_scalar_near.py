@@ -14,8 +14,9 @@ from _helpers import assert_scalar_matches_batch
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from trajsim.errors import PlannerError
 from trajsim.limits import JointLimits
-from trajsim.planners._jerk_segments import integrate
+from trajsim.planners._jerk_segments import integrate, position_range
 from trajsim.planners.double_s import _one_motion as one_
 from trajsim.planners.double_s import _profiles as prof
 from trajsim.planners.double_s import _scalar as scalar
@@ -232,6 +233,48 @@ def test_rest_and_far_motions_get_the_bits_of_the_sync_scalar_path(dof, at_rest,
     assume(not any(row[-1] for row in rows))  # no near row (those are solved to rounding, above)
     got = jl._one_pieces(wp, vel, vmax, amax, jmax)
     assert got is not None
-    want = jl._batch_pieces(wp[:-1], wp[1:], vel[:-1], vel[1:], vmax, amax, jmax)
-    np.testing.assert_array_equal(got[0][0], want[0][0])
-    np.testing.assert_array_equal(got[0][1], want[0][1])
+    (x, c), = got[0]
+    (want_x, want_c), = jl._batch_pieces(wp[:-1], wp[1:], vel[:-1], vel[1:], vmax, amax, jmax)
+    np.testing.assert_array_equal(x, want_x)
+    np.testing.assert_array_equal(c, want_c)
+
+
+@settings(max_examples=150, deadline=None)
+@given(_motion(), st.floats(-2.0, 2.0), st.booleans())
+def test_path_length_bounds_contain_the_exact_position_range(motion, start, at_rest):
+    # `_check_range` trusts q0 + (D -+ L)/2 as bounds of the range: they must contain the exact one
+    # (position_range, from the pieces' own extrema), and without a reversal they are that range.
+    delta, v0, vf, vmax, amax, jmax = motion
+    if at_rest:
+        v0, vf = np.zeros_like(v0), np.zeros_like(vf)
+    n = delta.size
+    q0 = np.full(n, start)
+    wp, vel = np.stack([q0, q0 + delta]), np.stack([v0, vf])
+    got = jl._one_pieces(wp, vel, vmax, amax, jmax)
+    assume(got is not None)
+    ((x, c),), lengths = got
+    lo, hi = position_range(x, c)
+    length = np.array(lengths)
+    scale = 1e-12 * (1.0 + abs(start) + length)
+    assert np.all(lo >= start + 0.5 * (delta - length) - scale)
+    assert np.all(hi <= start + 0.5 * (delta + length) + scale)
+    if at_rest:  # rest to rest never reverses: the bounds are the waypoints
+        np.testing.assert_allclose(length, np.abs(delta), rtol=1e-12, atol=1e-15)
+
+
+def test_a_reversal_past_the_joint_limit_is_still_caught():
+    # Starting next to the lower limit while moving towards it, the joint overshoots past it; the
+    # path-length bound reaches the limit, so the exact range decides and rejects the motion.
+    vmax, amax, jmax = np.array([2.0, 2.0]), np.array([5.0, 5.0]), np.array([50.0, 50.0])
+    lim = JointLimits(np.array([-1.0, -1.0]), np.array([1.0, 1.0]), vmax, amax, jmax, np.full(2, np.inf))
+    q0, q1 = np.array([-0.99, 0.0]), np.array([0.5, 0.5])
+    task = JointTask(np.stack([q0, q1]), velocities=np.stack([np.array([-1.5, 0.0]), np.zeros(2)]))
+    with pytest.raises(PlannerError, match="joint range of joint 0"):
+        double_s(task, lim)
+    # the same motion from further inside reverses within the range: accepted, exact range inside
+    task = JointTask(np.stack([q0 + 0.5, q1]), velocities=task.velocities)
+    _, lengths = jl._one_pieces(task.waypoints, task.velocities, vmax, amax, jmax)
+    assert not jl._inside_by_length(task.waypoints, lengths, lim.position_lower, lim.position_upper)
+    tr = double_s(task, lim)
+    lo, _ = position_range(tr.breakpoints, tr.coefficients)
+    assert lo[0] < q0[0] + 0.5 and lo[0] >= -1.0
