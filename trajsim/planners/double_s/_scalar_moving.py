@@ -7,7 +7,8 @@ displacement is *far*, :math:`|D| > w^2 + 2w` with :math:`w = \max(|v_0|, |v_f|)
 durations (every T from the optimum on is reachable, `_sync.sync_durations`) and, as
 shown below, exactly one cruise-family profile for each such T, so no blend is needed.
 Rows nearer (short moves between fast states: overshoot-and-return, blocked intervals,
-sub-limit plateaus) stay with the batch path; `_sync` sends the whole group there.
+sub-limit plateaus) stay with the batch path in `_sync`, which sends the whole group there;
+for one motion `_one_motion` solves them when another joint sets the duration (`_scalar_near`).
 
 Mirrored so that D > 0 (:math:`D, v_0, v_f \to -D, -v_0, -v_f`, then :math:`x \to -x`);
 :math:`a = \min(v_0, v_f)`, :math:`b = \max(v_0, v_f)`; f and g are

@@ -11,6 +11,8 @@ Durations agree with ruckig's to ~1e-10 (tests/planners/test_jerk_limited.py).
 Small batches (`_sync.SCALAR_MAX_ROWS`) skip the batched root solver when every row is at
 rest at both ends (closed forms of `_scalar`) or moving with a displacement far enough that
 no duration is blocked (`_scalar_moving`, plain floats): same profiles, a fraction of the cost.
+One two-waypoint motion goes through `_one_motion`, the same in floats end to end, which also
+plans near joints (`_scalar_near`) for the duration the others set.
 
 Synchronisation (option `sync`):
 
