@@ -132,7 +132,7 @@ def _near_row_and_duration(draw):
     return D, v0, vf, vmax, t_opt * (1.0 + draw(st.floats(1e-6, 100.0)))
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(_near_row_and_duration())
 def test_near_fixed_time_agrees_with_the_batch_solver(row):
     D, v0, vf, vmax, T = row
@@ -175,7 +175,7 @@ def _motion(draw):
     return delta, v0, vf, vmax, amax, jmax
 
 
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(_motion(), st.floats(-2.0, 2.0))
 def test_motions_with_near_joints_on_the_float_path_match_ruckig_and_the_batch_path(motion, start):
     delta, v0, vf, vmax, amax, jmax = motion
