@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import ruckig
-from _helpers import assert_scalar_matches_batch
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -22,6 +21,7 @@ from trajsim.planners.double_s import _profiles as prof
 from trajsim.planners.double_s import _scalar as scalar
 from trajsim.planners.double_s import _scalar_moving as moving
 from trajsim.planners.double_s import _scalar_near as near
+from trajsim.planners.double_s import _sync as sync_
 from trajsim.planners.double_s import jerk_limited as jl
 from trajsim.planners.double_s.jerk_limited import double_s
 from trajsim.task import JointTask
@@ -167,10 +167,16 @@ def _motion(draw):
     amax = np.array([draw(st.floats(0.5, 20.0)) for _ in range(dof)])
     jmax = amax * np.array([draw(st.floats(5.0, 500.0)) for _ in range(dof)])
     vmax = np.array([draw(st.floats(0.2, 5.0)) for _ in range(dof)])
-    v0, vf = (np.array([draw(st.floats(-0.9, 0.9)) for _ in range(dof)]) * vmax for _ in range(2))
+    # Fractions below 1e-6 are zero: a velocity of 1e-16 rad/s makes segments shorter than the
+    # breakpoints' merging tolerance (`union_pieces`), on either path, which is not at issue here.
+    def frac():
+        f = draw(st.floats(-1.0, 1.0))
+        return 0.0 if abs(f) < 1e-6 else f
+
+    v0, vf = (np.array([0.9 * frac() for _ in range(dof)]) * vmax for _ in range(2))
     vu, pu = amax**2 / jmax, amax**3 / jmax**2
     w = np.maximum(np.abs(v0), np.abs(vf)) / vu
-    delta = np.array([draw(st.floats(-1.0, 1.0)) for _ in range(dof)]) * (w * w + 2.0 * w) * pu
+    delta = np.array([frac() for _ in range(dof)]) * (w * w + 2.0 * w) * pu
     delta[0] = draw(st.sampled_from([-1.0, 1.0])) * vmax[0] * draw(st.floats(3.0, 30.0))  # far, long
     return delta, v0, vf, vmax, amax, jmax
 
@@ -197,7 +203,16 @@ def test_motions_with_near_joints_on_the_float_path_match_ruckig_and_the_batch_p
     np.testing.assert_allclose(s.qdd, 0.0, atol=1e-9 * (1.0 + amax.max()))
     for order, limit in ((1, vmax), (2, amax), (3, jmax)):
         assert np.all(tr.peak(order) <= limit * (1 + 1e-9)), order
-    assert_scalar_matches_batch(task, lim, None)
+    # the batch path (scalar paths off): the same motion to rounding, on the limits' scales (the
+    # near joints' cruise comes from another root solver, so its last bits may differ)
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(sync_, "SCALAR_MAX_ROWS", 0)
+        want = double_s(task, lim)
+    assert want.duration == pytest.approx(tr.duration, rel=1e-12)
+    t = np.linspace(0.0, tr.duration, 201)
+    a, b = tr.sample(t), want.sample(t)
+    for x, y, size in ((a.q, b.q, scale), (a.qd, b.qd, vmax.max()), (a.qdd, b.qdd, amax.max())):
+        np.testing.assert_allclose(x, y, rtol=0.0, atol=1e-8 * size)
 
 
 def test_only_near_joints_leave_the_motion_to_the_batch_path():
