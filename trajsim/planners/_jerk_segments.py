@@ -16,6 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
+# 0-d arrays for the constants: an array operand skips the Python-scalar conversion numpy does on
+# every call (~0.4 us each, a sizeable share of one small motion's pieces); the floats are the same.
+_HALF, _TWO, _SIX = np.array(0.5), np.array(2.0), np.array(6.0)
+
 
 def integrate(p0, v0, a0, durations, jerks, out: np.ndarray | None = None):
     """Start states (p, v, a), each (dof, K + 1), of every segment and the end (into `out` (3, dof, K + 1)).
@@ -33,10 +37,10 @@ def integrate(p0, v0, a0, durations, jerks, out: np.ndarray | None = None):
     np.add.accumulate(a, axis=1, out=a)
     a_s = a[:, :-1]
     v[:, 0] = v0
-    v[:, 1:] = h * (a_s + hj / 2)
+    v[:, 1:] = h * (a_s + hj / _TWO)
     np.add.accumulate(v, axis=1, out=v)
     p[:, 0] = p0
-    p[:, 1:] = h * (v[:, :-1] + h * (a_s / 2 + hj / 6))
+    p[:, 1:] = h * (v[:, :-1] + h * (a_s / _TWO + hj / _SIX))
     np.add.accumulate(p, axis=1, out=p)
     return p, v, a
 
@@ -64,18 +68,18 @@ def union_pieces(p0, v0, a0, durations, jerks, total_s: float):
     state[4, :, k] = 0.0
     x = np.array(_merged_breakpoints(bounds[:, 1:-1].ravel().tolist(), total_s))
     start = x[:-1]
-    mid = 0.5 * (start + x[1:])
+    mid = _HALF * (start + x[1:])
     # Every joint's segment under each piece: the count of its bounds 1..k-1 <= the piece's middle
     # (the pieces innermost: numpy's loops are then long, not many).
     s = np.add.reduce(bounds[:, 1:k, None] <= mid, axis=1) + np.arange(0, dof * (k + 1), k + 1)[:, None]
-    p_s, v_s, a_s, b_s, j = state.reshape(5, -1)[:, s.T]
+    p_s, v_s, a_s, b_s, j = state.reshape(5, -1).take(s.T, axis=1)  # `take`: a third of `[:, s.T]`'s cost
     h = start[:, None] - b_s
     hj = h * j
     out = np.empty((4, x.size - 1, dof))
-    np.divide(j, 6, out=out[0])
-    out[1] = (a_s + hj) / 2
-    out[2] = v_s + h * (a_s + hj / 2)
-    out[3] = p_s + h * (v_s + h * (a_s / 2 + hj / 6))
+    np.divide(j, _SIX, out=out[0])
+    out[1] = (a_s + hj) / _TWO
+    out[2] = v_s + h * (a_s + hj / _TWO)
+    out[3] = p_s + h * (v_s + h * (a_s / _TWO + hj / _SIX))
     return x, out
 
 
