@@ -18,7 +18,7 @@ import numpy as np
 
 # 0-d arrays for the constants: an array operand skips the Python-scalar conversion numpy does on
 # every call (~0.4 us each, a sizeable share of one small motion's pieces); the floats are the same.
-_HALF, _TWO, _SIX = np.array(0.5), np.array(2.0), np.array(6.0)
+_ZERO, _HALF, _TWO, _SIX = np.array(0.0), np.array(0.5), np.array(2.0), np.array(6.0)
 
 
 def integrate(p0, v0, a0, durations, jerks, out: np.ndarray | None = None):
@@ -56,22 +56,23 @@ def union_pieces(p0, v0, a0, durations, jerks, total_s: float):
     For one small motion the count of numpy calls, not their size, sets the cost: the states,
     bounds and jerks are one array gathered in one step, laid out (piece, joint) as the result.
     """
-    durations = np.maximum(np.asarray(durations, float), 0.0)
+    durations = np.maximum(np.asarray(durations, float), _ZERO)
     dof, k = durations.shape
     # p, v, a at every segment start, the segment bounds and the jerks (0 after the last segment)
     state = np.empty((5, dof, k + 1))
-    integrate(p0, v0, a0, durations, np.asarray(jerks, float), out=state[:3])
+    state[4, :, :k] = jerks  # lists or arrays, converted once here
+    state[4, :, k] = 0.0
+    integrate(p0, v0, a0, durations, state[4, :, :k], out=state[:3])
     bounds = state[3]
     bounds[:, 0] = 0.0
     np.add.accumulate(durations, axis=1, out=bounds[:, 1:])
-    state[4, :, :k] = jerks
-    state[4, :, k] = 0.0
     x = np.array(_merged_breakpoints(bounds[:, 1:-1].ravel().tolist(), total_s))
     start = x[:-1]
     mid = _HALF * (start + x[1:])
     # Every joint's segment under each piece: the count of its bounds 1..k-1 <= the piece's middle
     # (the pieces innermost: numpy's loops are then long, not many).
-    s = np.add.reduce(bounds[:, 1:k, None] <= mid, axis=1) + np.arange(0, dof * (k + 1), k + 1)[:, None]
+    s = np.add.reduce(bounds[:, 1:k, None] <= mid, axis=1, dtype=np.intp)  # intp: no cast of the counts
+    s += np.arange(0, dof * (k + 1), k + 1)[:, None]
     p_s, v_s, a_s, b_s, j = state.reshape(5, -1).take(s.T, axis=1)  # `take`: a third of `[:, s.T]`'s cost
     h = start[:, None] - b_s
     hj = h * j

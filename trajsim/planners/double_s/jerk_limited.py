@@ -306,7 +306,7 @@ def _one_pieces(wp: np.ndarray, vel: np.ndarray, vmax, amax, jmax) -> list | Non
     if got is None:
         return None
     t, v0c, durations, jerks, lengths = got
-    return [union_pieces(wp[0], v0c, 0.0, np.array(durations), np.array(jerks), t)], lengths
+    return [union_pieces(wp[0], v0c, 0.0, durations, jerks, t)], lengths
 
 
 def _outer_range(x: np.ndarray, coeffs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
