@@ -77,10 +77,20 @@ def union_pieces(p0, v0, a0, durations, jerks, total_s: float):
     h = start[:, None] - b_s
     hj = h * j
     out = np.empty((4, x.size - 1, dof))
-    np.divide(j, _SIX, out=out[0])
-    out[1] = (a_s + hj) / _TWO
-    out[2] = v_s + h * (a_s + hj / _TWO)
-    out[3] = p_s + h * (v_s + h * (a_s / _TWO + hj / _SIX))
+    c3, c2, c1, c0 = out  # in place, in `union_pieces`' formula's order of operations (same floats)
+    np.divide(j, _SIX, out=c3)
+    np.add(a_s, hj, out=c2)
+    c2 /= _TWO  # (a_s + hj) / 2
+    np.divide(hj, _TWO, out=c1)
+    c1 += a_s
+    c1 *= h
+    c1 += v_s  # v_s + h (a_s + hj / 2)
+    np.divide(a_s, _TWO, out=c0)
+    c0 += hj / _SIX
+    c0 *= h
+    c0 += v_s
+    c0 *= h
+    c0 += p_s  # p_s + h (v_s + h (a_s / 2 + hj / 6))
     return x, out
 
 
