@@ -14,6 +14,8 @@ with :math:`a = a_s + J h`, :math:`v = v_s + a_s h + J h^2 / 2`,
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 # 0-d arrays for the constants: an array operand skips the Python-scalar conversion numpy does on
@@ -56,13 +58,14 @@ def union_pieces(p0, v0, a0, durations, jerks, total_s: float):
     For one small motion the count of numpy calls, not their size, sets the cost: the states,
     bounds and jerks are one array gathered in one step, laid out (piece, joint) as the result.
     """
-    durations = np.maximum(np.asarray(durations, float), _ZERO)
+    given = np.array((durations, jerks), float)  # lists or arrays, converted in one call
+    durations = np.maximum(given[0], _ZERO, out=given[0])
     dof, k = durations.shape
     # p, v, a at every segment start, the segment bounds and the jerks (0 after the last segment)
     state = np.empty((5, dof, k + 1))
-    state[4, :, :k] = jerks  # lists or arrays, converted once here
+    state[4, :, :k] = given[1]
     state[4, :, k] = 0.0
-    integrate(p0, v0, a0, durations, state[4, :, :k], out=state[:3])
+    integrate(p0, v0, a0, durations, given[1], out=state[:3])
     bounds = state[3]
     bounds[:, 0] = 0.0
     np.add.accumulate(durations, axis=1, out=bounds[:, 1:])
@@ -72,7 +75,7 @@ def union_pieces(p0, v0, a0, durations, jerks, total_s: float):
     # Every joint's segment under each piece: the count of its bounds 1..k-1 <= the piece's middle
     # (the pieces innermost: numpy's loops are then long, not many).
     s = np.add.reduce(bounds[:, 1:k, None] <= mid, axis=1, dtype=np.intp)  # intp: no cast of the counts
-    s += np.arange(0, dof * (k + 1), k + 1)[:, None]
+    s += _row_starts(dof, k + 1)
     p_s, v_s, a_s, b_s, j = state.reshape(5, -1).take(s.T, axis=1)  # `take`: a third of `[:, s.T]`'s cost
     h = start[:, None] - b_s
     hj = h * j
@@ -94,14 +97,24 @@ def union_pieces(p0, v0, a0, durations, jerks, total_s: float):
     return x, out
 
 
+@functools.lru_cache(maxsize=64)
+def _row_starts(rows: int, width: int) -> np.ndarray:
+    """Flat index (rows, 1) of each row's start in a C-ordered (rows, width) table; cached (read only):
+    building it costs a sizeable part of one small motion's pieces."""
+    out = np.arange(0, rows * width, width)[:, None]
+    out.flags.writeable = False
+    return out
+
+
 def _merged_breakpoints(inner: list[float], total_s: float) -> list[float]:
     """0, the sorted inner bounds and `total_s`, bounds closer than rounding (1e-12 relative) merged."""
     tol = 1e-12 * max(total_s, 1.0)
     keep = [0.0]
-    end = total_s - tol
+    last, end = 0.0, total_s - tol
     for t in sorted(inner):
-        if tol < t < end and t - keep[-1] > tol:  # such slivers are rounding, not motion
+        if tol < t < end and t - last > tol:  # such slivers are rounding, not motion
             keep.append(t)
+            last = t
     keep.append(total_s)
     return keep
 
