@@ -9,6 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from trajsim.limits import JointLimits
+from trajsim.planners._jerk_segments import integrate
+from trajsim.planners.double_s import _one_motion as one_
 from trajsim.planners.double_s import _scalar as scalar
 from trajsim.planners.double_s import _sync as sync_
 from trajsim.planners.double_s.jerk_limited import double_s
@@ -137,3 +139,22 @@ def test_fixed_duration_branches_solve_their_equation_like_the_batch_solver(d, v
     want = prof.fixed_time(np.array([-d]), np.zeros(1), np.zeros(1), np.array([vmax]), np.array([T]))
     assert x == pytest.approx(want[0][0], rel=1e-9) and tc == pytest.approx(want[1][0], rel=1e-9, abs=1e-12)
     assert scalar.rest_fixed_time(d, vmax, 0.99 * scalar.rest_min_time(d, vmax)[2]) is None
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-30.0, 30.0) | st.sampled_from([0.0, -0.0, 1.0, -1.0]), st.floats(0.0, 50.0),
+       st.floats(1e-4, 1.0), st.floats(1.0, 1e5))
+def test_rest_segments_are_the_general_segments_and_path_length(x, tc, tu, jmax):
+    # `_one_motion` takes rest rows through `_rest_segments`: it must give the same floats as the
+    # general profile (`segments_between` from 0 to 0) and its `_path_length`, both acceleration
+    # branches (|x| >= 1 reaches the limit) and the zero profile.
+    dur, jerk, length = one_._rest_segments(x, tc, tu, jmax)
+    want_dur, want_jerk = scalar.segments_between(x, tc, 0.0, 0.0, tu, jmax)
+    assert dur == want_dur and jerk == want_jerk
+    assert length == one_._path_length(x, 0.0, 0.0, want_dur)
+    # rest to rest never reverses: the length (normalised velocity x s) is the displacement the
+    # segments integrate to, in units vu = tu^2 jmax, and the motion ends at rest
+    p, v, _ = integrate(np.zeros(1), np.zeros(1), np.zeros(1), np.array([dur]), np.array([jerk]))
+    vu = tu * tu * jmax
+    assert abs(p[0, -1]) == pytest.approx(vu * length, rel=1e-9, abs=1e-12 * vu * (1.0 + sum(dur)))
+    assert abs(v[0, -1]) <= 1e-9 * vu * (1.0 + abs(x))

@@ -13,6 +13,8 @@ the common duration) or a float solver gives up, None sends the caller to the ba
 
 from __future__ import annotations
 
+import math
+
 from trajsim.planners.double_s import _scalar as scalar
 from trajsim.planners.double_s import _scalar_moving as moving
 from trajsim.planners.double_s import _scalar_near as near_
@@ -78,11 +80,28 @@ def plan(q0, q1, v0, v1, vmax, amax, jmax, keep: float, t_min: float):
             got = opt[:2]
         if got is None:
             return None
-        dur, jerk = scalar.segments_between(got[0], got[1], a, b, tu, jm)
+        if a == 0.0 and b == 0.0:
+            dur, jerk, length = _rest_segments(got[0], got[1], tu, jm)
+        else:
+            dur, jerk = scalar.segments_between(got[0], got[1], a, b, tu, jm)
+            length = _path_length(got[0], a, b, dur)
         durations.append(dur)
         jerks.append(jerk)
-        lengths.append(vu * _path_length(got[0], a, b, dur))
+        lengths.append(vu * length)
     return t, v0c, durations, jerks, lengths
+
+
+def _rest_segments(x: float, tc: float, tu: float, jmax: float):
+    """`_scalar.segments_between(x, tc, 0, 0, tu, jmax)` and `_path_length` of that profile, the same
+    floats in fewer calls: from rest to rest both velocity changes have the size |x|."""
+    d = abs(x)
+    sgn = (x > 0.0) - (x < 0.0)
+    t1, t2 = (tu, (d - 1.0) * tu) if d >= 1.0 else (math.sqrt(d) * tu, 0.0)
+    ja, jb = sgn * jmax, -sgn * jmax
+    dur = (t1, t2, t1, tc * tu, t1, t2, t1)
+    half = 0.5 * d
+    length = d * dur[3] + half * (t1 + t2 + t1) + half * (t1 + t2 + t1)
+    return dur, (ja, 0.0, -ja, 0.0, jb, 0.0, -jb), length
 
 
 def _path_length(x: float, v0: float, vf: float, dur) -> float:

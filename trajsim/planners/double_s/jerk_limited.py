@@ -81,12 +81,14 @@ class JerkLimitedTrajectory(PiecewisePolynomial):
 def _limit_vectors(limits: JointLimits, dof: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if limits.dof != dof:
         raise ValueError(f"`limits` has {limits.dof} joints for a task with {dof}")
-    out = []
-    for name in ("velocity", "acceleration", "jerk"):
-        v = np.asarray(getattr(limits, name), float)
-        if not np.isfinite(v).all():
-            raise ValueError(f"`{name}` limits must be finite for double_s, got {v.tolist()}")
-        out.append(v)
+    out = [np.asarray(getattr(limits, name), float) for name in ("velocity", "acceleration", "jerk")]
+    # One test for the common case: (v + a) @ j of positive limits is finite only if every limit is
+    # (an overflow goes to the per-array test, which decides); three tests cost a sizeable part of
+    # planning one small motion.
+    if not np.isfinite((out[0] + out[1]) @ out[2]):
+        for name, v in zip(("velocity", "acceleration", "jerk"), out, strict=True):
+            if not np.isfinite(v).all():
+                raise ValueError(f"`{name}` limits must be finite for double_s, got {v.tolist()}")
     return out[0], out[1], out[2]
 
 
