@@ -29,7 +29,9 @@ def _rows(q0, q1, v0, v1, vmax, amax, jmax, keep: float):
     rows, v0c = [], []
     for a, b, s0, s1, vm, am, jm in zip(q0, q1, v0, v1, vmax, amax, jmax, strict=True):
         vm, am, jm = vm * keep, am * keep, jm * keep
-        s0, s1 = min(max(s0, -vm), vm), min(max(s1, -vm), vm)
+        # min(max(s, -vm), vm) without the two calls (the same value, NaN included)
+        s0 = vm if s0 > vm else -vm if s0 < -vm else s0
+        s1 = vm if s1 > vm else -vm if s1 < -vm else s1
         tu = am / jm
         vu = am * am / jm
         d, n0, n1, nvm = (b - a) / (vu * tu), s0 / vu, s1 / vu, vm / vu

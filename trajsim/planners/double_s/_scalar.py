@@ -79,18 +79,24 @@ def rest_fixed_time(D: float, vmax: float, T: float) -> tuple[float, float] | No
     s, d = math.copysign(1.0, D), abs(D)
     if d == 0.0:
         return 0.0, T
+    # Conditional expressions where min/max of two floats are meant, with their exact rule (min(a, b)
+    # is b if b < a else a; max likewise): a planning call runs this per joint, and the calls cost more.
     # x_cap: the largest x with Tc >= 0 (2 tau(x) = T), capped at vmax
-    x_cap = min(vmax, T / 2.0 - 1.0 if T >= 4.0 else T * T / 16.0)
+    x_cap = T / 2.0 - 1.0 if T >= 4.0 else T * T / 16.0
+    x_cap = x_cap if x_cap < vmax else vmax
     if x_cap * (T - tau(x_cap)) < d * (1.0 - 1e-12):
         return None
     if x_cap >= 1.0 and d >= T - 2.0:  # h(1) = T - 2 <= d: the root has x >= 1
         # the smaller root of x^2 - (T - 1) x + d, in the form without cancellation
-        x = 2.0 * d / ((T - 1.0) + math.sqrt(max((T - 1.0) ** 2 - 4.0 * d, 0.0)))
-        x = min(max(x, 1.0), x_cap)
+        disc = (T - 1.0) ** 2 - 4.0 * d
+        x = 2.0 * d / ((T - 1.0) + math.sqrt(0.0 if disc < 0.0 else disc))
+        x = 1.0 if x < 1.0 else x
+        x = x_cap if x_cap < x else x
     else:
-        u = _cubic_root(d, T, math.sqrt(min(x_cap, 1.0)))
+        u = _cubic_root(d, T, math.sqrt(1.0 if x_cap > 1.0 else x_cap))
         x = u * u
-    return s * x, max(T - 2.0 * tau(x), 0.0)
+    tc = T - 2.0 * tau(x)
+    return s * x, 0.0 if tc < 0.0 else tc
 
 
 def _change(vs: float, ve: float, tu: float, jmax: float) -> tuple[float, float, float]:
