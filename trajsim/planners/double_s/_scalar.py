@@ -43,9 +43,10 @@ def tau(x: float) -> float:
 def rest_min_time(D: float, vmax: float) -> tuple[float, float, float]:
     """Time-optimal (x, Tc, T) from rest to rest over displacement D (normalised)."""
     s, d = math.copysign(1.0, D), abs(D)
-    if vmax * tau(vmax) <= d:  # a cruise at vmax (ties go to it, as in `_profiles.min_time`)
-        tc = (d - vmax * tau(vmax)) / vmax
-        return s * vmax, tc, 2.0 * tau(vmax) + tc
+    t_vmax = tau(vmax)
+    if vmax * t_vmax <= d:  # a cruise at vmax (ties go to it, as in `_profiles.min_time`)
+        tc = (d - vmax * t_vmax) / vmax
+        return s * vmax, tc, 2.0 * t_vmax + tc
     x = 0.5 * (math.sqrt(1.0 + 4.0 * d) - 1.0) if d >= 2.0 else (0.5 * d) ** (2.0 / 3.0)
     return s * x, 0.0, 2.0 * tau(x)
 

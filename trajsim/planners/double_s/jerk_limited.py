@@ -277,9 +277,9 @@ def _inside_at_rest(wp: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> boo
     """`_check_range`'s test of a motion at rest at every waypoint, in floats: for a small motion a
     handful of array calls cost more than the loop."""
     rows = wp.tolist()
-    tol = 1e-9 * (1.0 + max(abs(q) for row in rows for q in row))
-    return all(lo - tol <= min(col) and max(col) <= hi + tol
-               for col, lo, hi in zip(zip(*rows, strict=True), lower.tolist(), upper.tolist(), strict=True))
+    tol = 1e-9 * (1.0 + max(max(map(abs, row)) for row in rows))
+    lows, highs = [lo - tol for lo in lower.tolist()], [hi + tol for hi in upper.tolist()]
+    return all(lo <= q <= hi for row in rows for q, lo, hi in zip(row, lows, highs, strict=True))
 
 
 def _inside_by_length(wp: np.ndarray, lengths: list[float], lower: np.ndarray, upper: np.ndarray) -> bool:
