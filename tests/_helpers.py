@@ -155,3 +155,17 @@ def assert_scalar_matches_batch(task: JointTask, lim: JointLimits, duration: flo
     for order, (x, y) in enumerate(((a.q, b.q), (a.qd, b.qd), (a.qdd, b.qdd))):
         ref = np.abs(y).max() + (scale if order == 0 else 1e-300)
         np.testing.assert_allclose(x, y, rtol=0.0, atol=1e-8 * ref)
+
+
+def ruckig_duration(q0, q1, v0, v1, vm, am, jm) -> float:
+    """ruckig's time-optimal duration (s) from (q0, v0) to (q1, v1), boundary accelerations zero."""
+    import ruckig  # a peer extra: imported only by the tests that compare against it
+
+    n = np.size(q0)
+    inp = ruckig.InputParameter(n)
+    inp.current_position, inp.target_position = q0, q1
+    inp.current_velocity, inp.target_velocity = v0, v1
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = vm, am, jm
+    traj = ruckig.Trajectory(n)
+    assert ruckig.Ruckig(n).calculate(inp, traj) in (ruckig.Result.Working, ruckig.Result.Finished)
+    return traj.duration

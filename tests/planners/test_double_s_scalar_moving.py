@@ -8,8 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import ruckig
-from _helpers import assert_scalar_matches_batch
+from _helpers import assert_scalar_matches_batch, ruckig_duration
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -101,17 +100,6 @@ def test_scalar_and_batch_paths_give_the_same_durations_and_profiles(problem, st
     np.testing.assert_allclose(jerk[lasting], jerk_ref[lasting], rtol=1e-9, atol=1e-9 * jmax.max())
 
 
-def _ruckig_duration(q0, q1, v0, v1, vm, am, jm) -> float:
-    n = q0.size
-    inp = ruckig.InputParameter(n)
-    inp.current_position, inp.target_position = q0, q1
-    inp.current_velocity, inp.target_velocity = v0, v1
-    inp.max_velocity, inp.max_acceleration, inp.max_jerk = vm, am, jm
-    traj = ruckig.Trajectory(n)
-    assert ruckig.Ruckig(n).calculate(inp, traj) in (ruckig.Result.Working, ruckig.Result.Finished)
-    return traj.duration
-
-
 @settings(max_examples=150, deadline=None)
 @given(_problem(robot_like=True), st.floats(-3.0, 3.0))
 def test_far_moving_motions_equal_ruckigs_time_optimum_with_exact_ends_and_limits(problem, start):
@@ -121,7 +109,7 @@ def test_far_moving_motions_equal_ruckigs_time_optimum_with_exact_ends_and_limit
     q0 = np.full(n, start)
     lim = JointLimits(np.full(n, -1e9), np.full(n, 1e9), vmax, amax, jmax, np.full(n, np.inf))
     tr = double_s(JointTask(np.stack([q0, q0 + delta]), velocities=np.stack([v0, vf])), lim)
-    assert tr.duration == pytest.approx(_ruckig_duration(q0, q0 + delta, v0, vf, vmax, amax, jmax), rel=1e-8)
+    assert tr.duration == pytest.approx(ruckig_duration(q0, q0 + delta, v0, vf, vmax, amax, jmax), rel=1e-8)
     s = tr.sample([0.0, tr.duration])
     scale = 1.0 + np.abs(q0).max() + np.abs(delta).max()
     np.testing.assert_allclose(s.q, np.stack([q0, q0 + delta]), rtol=0.0, atol=1e-9 * scale)

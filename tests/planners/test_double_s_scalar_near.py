@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import ruckig
+from _helpers import ruckig_duration
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -148,17 +148,6 @@ def test_near_fixed_time_agrees_with_the_batch_solver(row):
         assert x == pytest.approx(want_x, rel=1e-9, abs=1e-9 * vmax)
 
 
-def _ruckig_duration(q0, q1, v0, v1, vm, am, jm) -> float:
-    n = q0.size
-    inp = ruckig.InputParameter(n)
-    inp.current_position, inp.target_position = q0, q1
-    inp.current_velocity, inp.target_velocity = v0, v1
-    inp.max_velocity, inp.max_acceleration, inp.max_jerk = vm, am, jm
-    traj = ruckig.Trajectory(n)
-    assert ruckig.Ruckig(n).calculate(inp, traj) in (ruckig.Result.Working, ruckig.Result.Finished)
-    return traj.duration
-
-
 @st.composite
 def _motion(draw):
     """A 2..7-joint motion in physical units: joint 0 far and slow (it sets the duration), the
@@ -195,7 +184,7 @@ def test_motions_with_near_joints_on_the_float_path_match_ruckig_and_the_batch_p
     task = JointTask(np.stack([q0, q0 + delta]), velocities=np.stack([v0, vf]))
     tr = double_s(task, lim)
     assert tr.duration == pytest.approx(got[0], rel=1e-15)
-    assert tr.duration == pytest.approx(_ruckig_duration(q0, q0 + delta, v0, vf, vmax, amax, jmax), rel=1e-8)
+    assert tr.duration == pytest.approx(ruckig_duration(q0, q0 + delta, v0, vf, vmax, amax, jmax), rel=1e-8)
     s = tr.sample([0.0, tr.duration])
     scale = 1.0 + abs(start) + np.abs(delta).max()
     np.testing.assert_allclose(s.q, np.stack([q0, q0 + delta]), rtol=0.0, atol=1e-9 * scale)
@@ -228,7 +217,7 @@ def test_only_near_joints_leave_the_motion_to_the_batch_path():
                      jmax.tolist(), 1.0 - 1e-14, 1e-9) is None
     lim = JointLimits(np.full(2, -10.0), np.full(2, 10.0), vmax, amax, jmax, np.full(2, np.inf))
     tr = double_s(JointTask(np.stack([q0, q1]), velocities=np.stack([v0, vf])), lim)
-    assert tr.duration == pytest.approx(_ruckig_duration(q0, q1, v0, vf, vmax, amax, jmax), rel=1e-8)
+    assert tr.duration == pytest.approx(ruckig_duration(q0, q1, v0, vf, vmax, amax, jmax), rel=1e-8)
 
 
 @settings(max_examples=100, deadline=None)
