@@ -912,3 +912,32 @@ def test_a_rigid_arm_has_no_deflection_tab_an_elastic_one_has(robot, run) -> Non
     assert "deflection" not in names and names[-2:] == ["tracking error", "end effector"]
     names = [t.name for t in layout_tabs(robot, result, {"a": Logged(deflection=True)})]
     assert names[-3:] == ["tracking error", "deflection", "end effector"]
+
+
+def test_batched_layout_holds_the_components_rerun_logs(robot, run) -> None:
+    """`layout_batch` names an archetype's components itself (once per class, for speed): every
+    part of a real layout gives the same components, types and values as Rerun's own
+    `as_component_batches`, so a Rerun release that renames one fails here, not in the viewer."""
+    import rerun.blueprint as rrb
+
+    from trajsim.recording import layout_batch
+    from trajsim.recording.blueprint import build_blueprint
+
+    parts: list = []
+
+    class Keep:
+        def log(self, path: str, entity, *extra, static: bool = False) -> None:
+            parts.extend((entity, *extra))
+
+    rrb.Blueprint._log_to_stream(build_blueprint(robot, _results(run)), Keep())
+    archetypes = [p for p in parts if isinstance(p, rr.AsComponents)]
+    assert len({type(p) for p in archetypes}) >= 5  # views, containers, properties: the fast path
+    for part in parts:
+        ours = [(c, a, t, v) for c, a, t, v in layout_batch._components(part) if v is not None]
+        theirs = [
+            (d.component, d.archetype, d.component_type, b.as_arrow_array())
+            for b in (part.as_component_batches() if hasattr(part, "as_component_batches") else part)
+            for d in [b.component_descriptor()]
+        ]
+        assert [x[:3] for x in ours] == [x[:3] for x in theirs], type(part).__name__
+        assert all(o[3].equals(t[3]) for o, t in zip(ours, theirs, strict=True)), type(part).__name__
