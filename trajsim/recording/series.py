@@ -156,8 +156,11 @@ def series_style(
 
 
 def _pair_style(index: int, label: str) -> rr.SeriesLines:
+    """A planner's reference and simulation lines, named as the end-effector tab names its own
+    ("x ref", "x"): "{planner} ref" (lighter, thinner) and the planner's name, so the first
+    plot's legend stays narrow and leaves most of that plot's lines in view."""
     return series_style((planner_rgb(index, reference=True), planner_rgb(index)),
-                        (f"{label} reference", f"{label} simulation"), (1.0, 1.5))  # fmt: skip
+                        (f"{label} ref", label), (1.0, 1.5))  # fmt: skip
 
 
 def _one_style(index: int, label: str, *, reference: bool = False) -> rr.SeriesLines:
@@ -231,9 +234,9 @@ def log_joint_series(
                 batches.add(entity, t_sim, rows, _pair_style(index, label))
             continue
         batches.add_joints([f"{e}/ref" for e in entities], t_ref, ref,
-                           _one_style(index, f"{label} reference", reference=True))  # fmt: skip
+                           _one_style(index, f"{label} ref", reference=True))  # fmt: skip
         batches.add_joints([f"{e}/actual" for e in entities], t_sim, sim,
-                           _one_style(index, f"{label} simulation"))  # fmt: skip
+                           _one_style(index, label))  # fmt: skip
     batches.send(rec)
 
 
