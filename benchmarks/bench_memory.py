@@ -23,13 +23,21 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT_S, LONG_S, TIMESTEP_S, MOVE_S = 0.5, 60.5, 1e-3, 2.0  # settles; quickstart moves for 2 s
-# LONG_S: long enough that the run's own growth sets the peak RSS, not a start-up transient (at 20.5 s
-# the long and the short run peaked alike once a run kept < 1 KB per step, and the bench read 0 B).
+# LONG_S: 60,000 steps more than the short run: their peaks differ by ~50 MB, far above a run's noise.
+# The child's own peak: Linux's VmHWM belongs to the process's memory map, which exec replaces.
+# Not ru_maxrss: on Linux a child reports at least its parent's RSS at fork (the fork copies the
+# parent's map, and exec keeps its high-water mark), so under `make bench`, whose process had
+# grown past 300 MB, the short and the long run read the same peak and the bench printed 0 B.
 CHILD = """
 import resource, sys
 from trajsim.cli import main
 code = main(sys.argv[1:])
-print("MAXRSS_KB", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)
+try:
+    status = open("/proc/self/status").read()
+    peak_kb = int(status.split("VmHWM:")[1].split()[0])
+except (OSError, IndexError):  # not Linux: ru_maxrss (kB here too; bytes on macOS, not supported)
+    peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print("MAXRSS_KB", peak_kb, file=sys.stderr)
 sys.exit(code)
 """
 
