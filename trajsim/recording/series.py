@@ -3,9 +3,9 @@ r"""Joint time series and timeline events for a Rerun recording, all sent as col
 One entity per (planner, quantity, joint), so that a per-joint plot is just the
 entities of its joint: `{r}/joints/{quantity}/{joint}` holds, per logged sample,
 two `Scalars` instances, the reference (0) and the simulation (1), styled by one
-`SeriesLines` with an entry each; where the two have different times (a reference
-torque computed at fewer samples) they are the children `.../{joint}/ref` and
-`.../{joint}/actual`. Also per joint: `{r}/joints/tracking_error/{joint}`
+`SeriesLines` with an entry each (named "{planner} ref" and "{planner}"); where the
+two have different times (a reference torque computed at fewer samples) they are the
+children `.../{joint}/ref` and `.../{joint}/actual`. Also per joint: `{r}/joints/tracking_error/{joint}`
 ($q_{ref} - q$, rad) with its child `window` (the residual-vibration window, two
 lines at the error's least and greatest value there, named as the planner: one legend
 entry each), and with elastic joints `{r}/joints/deflection/{joint}` ($q - q_{motor}$,

@@ -299,7 +299,7 @@ def _inside_by_length(wp: np.ndarray, lengths: list[float], lower: np.ndarray, u
     return True
 
 
-def _one_pieces(wp: np.ndarray, vel: np.ndarray, vmax, amax, jmax) -> list | None:
+def _one_pieces(wp: np.ndarray, vel: np.ndarray, vmax, amax, jmax) -> tuple[list, list[float]] | None:
     """`_batch_pieces` of one two-waypoint motion, solved in floats (`_one_motion`), and its joints' path
     length bounds; None where it does not apply (the batch path then decides)."""
     (q0, q1), (v0, v1) = wp.tolist(), vel.tolist()
