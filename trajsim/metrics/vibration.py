@@ -11,6 +11,7 @@ arm adds.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -197,6 +198,16 @@ _ZETA_GRID = (0.0, 0.03, 0.1, 0.25)
 _MAX_NFEV = 25
 """Evaluations of the final fit (its Jacobians' 3 each not counted): from the grid's best point
 it needs few."""
+_FD_STEP = 1.5e-8
+"""Forward-difference step, relative to a parameter's size (about the square root of the float
+epsilon, MINPACK's default)."""
+_TRUST_FACTOR = 100.0
+"""The first trust region's radius over the scaled start's size (MINPACK's `factor`)."""
+_LMPAR_ITERATIONS = 10
+"""Newton steps of the LM parameter's search (MINPACK's lmpar takes at most 10)."""
+_FTOL, _XTOL = 1e-12, 1e-10
+"""The fit stops when a step lowers the squared residual by less than _FTOL of itself or moves
+the parameters by less than _XTOL of their size."""
 _EDGE = 1e-3
 """A fitted frequency this close (relative) to the band's lowest is taken as at it."""
 
@@ -234,6 +245,90 @@ def _solve(basis: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return coef, y - q @ qy
 
 
+def _trust_region_step(
+    s: np.ndarray, ut_r: np.ndarray, vt: np.ndarray, radius: float
+) -> tuple[np.ndarray, float]:
+    """(step, lambda): the Levenberg-Marquardt step -V diag(s / (s^2 + lambda)) U^T r of the scaled
+    problem J = U diag(s) V^T with the least lambda >= 0 whose step is no longer than `radius`
+    (to 10 %, as MINPACK's lmpar): Newton on 1/|p(lambda)| - 1/radius, which is nearly linear."""
+    sr = s * ut_r
+
+    def step(lam: float) -> np.ndarray:
+        return -(vt.T @ (sr / np.maximum(s * s + lam, 1e-300)))
+
+    p, lam = step(0.0), 0.0
+    norm = float(np.linalg.norm(p))
+    if norm <= radius:
+        return p, 0.0
+    lo, hi = 0.0, float(np.linalg.norm(sr)) / radius  # |p(hi)| <= radius (More 1978)
+    for _ in range(_LMPAR_ITERATIONS):
+        if abs(norm - radius) <= 0.1 * radius:
+            break
+        lo, hi = (lam, hi) if norm > radius else (lo, lam)
+        slope = -float(np.sum(sr * sr / (s * s + lam) ** 3)) / norm  # d|p| / d lambda
+        lam += (1.0 / norm - 1.0 / radius) * norm * norm / slope
+        if not lo < lam < hi:
+            lam = max(0.5 * (lo + hi), 1e-3 * hi)
+        p = step(lam)
+        norm = float(np.linalg.norm(p))
+    return p, lam
+
+
+def _levenberg_marquardt(
+    residual: Callable[[np.ndarray], np.ndarray], u: np.ndarray, max_evaluations: int
+) -> np.ndarray:
+    """The u that minimises |residual(u)|^2, from `u`: Levenberg-Marquardt as MINPACK's lmdif runs it.
+
+    Written here, not taken from scipy's `least_squares(method="lm")`, because importing
+    `scipy.optimize` costs every `trajsim run` (each measures ringing) about half a second, for
+    three parameters. The method is More's ("The Levenberg-Marquardt algorithm: implementation
+    and theory", 1978), as in MINPACK: a forward-difference Jacobian, variables scaled by the
+    largest norm each Jacobian column has had, a trust region (starting at 100 times the scaled
+    start) whose LM parameter `_trust_region_step` finds, grown or shrunk by how well the
+    linear model predicted the step. At most `max_evaluations` calls of `residual`, the
+    Jacobians' not counted (as scipy counts them for "lm"); on the shipped scenarios' errors it
+    returns what scipy's does to the digits the metrics print.
+    """
+    r = residual(u)
+    cost, evaluations = float(r @ r), 0
+    col_max, radius = np.zeros(u.size), 0.0
+    while evaluations < max_evaluations:
+        jac = np.empty((r.size, u.size))
+        for i in range(u.size):
+            probe = u.copy()
+            probe[i] += _FD_STEP * max(abs(u[i]), 1.0)
+            jac[:, i] = (residual(probe) - r) / (probe[i] - u[i])
+        col_max = np.maximum(col_max, np.linalg.norm(jac, axis=0))
+        scale = np.where(col_max > 0.0, col_max, 1.0)
+        if radius == 0.0:
+            radius = _TRUST_FACTOR * (float(np.linalg.norm(scale * u)) or 1.0)
+        left, s, vt = np.linalg.svd(jac / scale, full_matrices=False)
+        ut_r = left.T @ r
+        while evaluations < max_evaluations:
+            scaled, lam = _trust_region_step(s, ut_r, vt, radius)
+            delta = scaled / scale
+            r_new = residual(u + delta)
+            evaluations += 1
+            cost_new = float(r_new @ r_new)
+            predicted = cost - float(np.sum((jac @ delta + r) ** 2))
+            ratio = (cost - cost_new) / predicted if predicted > 0.0 else -1.0
+            length = float(np.linalg.norm(scaled))
+            if ratio < 0.25:  # the linear model promised more: shrink the region
+                radius = 0.5 * min(radius, 10.0 * length if ratio >= 0.0 else length)
+            elif lam == 0.0 or ratio >= 0.75:  # it predicted well: let the next step be longer
+                radius = 2.0 * length
+            size = float(np.linalg.norm(scale * u))
+            if cost_new < cost:
+                done = cost - cost_new <= _FTOL * cost or length <= _XTOL * size
+                u, r, cost = u + delta, r_new, cost_new
+                if done:
+                    return u
+                break
+            if radius <= _XTOL * size:
+                return u
+    return u
+
+
 def _spectral_peaks(tw: np.ndarray, r: np.ndarray, band: tuple[float, float], count: int = 3) -> list[float]:
     """The `count` largest local maxima (Hz) of the Hann-windowed, 8x zero-padded spectrum of `r`
     inside `band`, each refined by a parabola through its log magnitudes."""
@@ -262,15 +357,13 @@ def _fit_ringing(tw: np.ndarray, e: np.ndarray) -> tuple[float, float | None, fl
 
     Variable projection: for given (f, zeta, rho) the model
     c0 + c1 s + (c2 + c3 s) e^{-rho t} + e^{-zeta w t}(c4 cos wt + c5 sin wt), s = t/T, is linear
-    in c, solved by least squares; scipy's `least_squares` (Levenberg-Marquardt, the bounds held
+    in c, solved by least squares; Levenberg-Marquardt (`_levenberg_marquardt`, the bounds held
     by a smooth map) fits (f, zeta, rho) from the best
     point of a coarse grid (f within 4 % of the two largest spectral peaks of what the best
     slow-only fit leaves, zeta in `_ZETA_GRID`, that fit's rate) and the best fit's
     hypot(c4, c5) is the amplitude at the window's start. The slow part is an arm's
     second-order return to its goal (critically damped: (c2 + c3 s) e^{-rho t}) on a drift.
     """
-    from scipy.optimize import least_squares  # only here: the other metrics need no scipy.optimize
-
     scale = float(np.max(np.abs(e - e.mean())))
     if scale == 0.0:
         return 0.0, None, 0.0
@@ -311,10 +404,8 @@ def _fit_ringing(tw: np.ndarray, e: np.ndarray) -> tuple[float, float | None, fl
     def residual(u: np.ndarray) -> np.ndarray:
         return _solve(_ring_basis(tw, *bounded(u)), y)[1]
 
-    # Levenberg-Marquardt (MINPACK: a tenth of the bounded solver's overhead here) on u.
     start = np.arcsin(np.clip(2.0 * (np.array([f0, z0, rho0]) - lower) / (upper - lower) - 1.0, -1.0, 1.0))
-    fit = least_squares(residual, start, method="lm", xtol=1e-10, ftol=1e-12, gtol=1e-12, max_nfev=_MAX_NFEV)
-    best_x = bounded(fit.x)
+    best_x = bounded(_levenberg_marquardt(residual, start, _MAX_NFEV))
     coef, res = _solve(_ring_basis(tw, *best_x), y)
     noise = float(np.sqrt(np.mean(res**2)) * scale)
     f_hz, zeta = float(best_x[0]), float(best_x[1])
