@@ -298,6 +298,8 @@ def _levenberg_marquardt(
             probe = u.copy()
             probe[i] += _FD_STEP * max(abs(u[i]), 1.0)
             jac[:, i] = (residual(probe) - r) / (probe[i] - u[i])
+        if not np.all(np.isfinite(jac)):
+            return u  # nowhere to go from here: keep the last finite point
         col_max = np.maximum(col_max, np.linalg.norm(jac, axis=0))
         scale = np.where(col_max > 0.0, col_max, 1.0)
         if radius == 0.0:
