@@ -72,11 +72,12 @@ def test_the_ringing_fit_reads_what_it_read_with_minpack(monkeypatch) -> None:
 
 
 def test_a_residual_that_turns_nan_ends_the_fit_at_the_last_finite_point() -> None:
-    """Beyond u = 2 the residual is NaN: the loop stops at a finite point, never raises."""
+    """Beyond u = 2 the residual is NaN, and the start sits so close to it that the Jacobian's
+    probe steps over: the loop stops there, never raises."""
 
     def residual(u: np.ndarray) -> np.ndarray:
         return np.array([u[0] - 3.0, np.sqrt(2.0 - u[0]) if u[0] <= 2.0 else np.nan])
 
     with np.errstate(invalid="ignore"):
-        u = _levenberg_marquardt(residual, np.array([0.0]), 50)
-    assert np.isfinite(u).all() and u[0] <= 2.0
+        u = _levenberg_marquardt(residual, np.array([2.0 - 1e-9]), 50)
+    assert u[0] == 2.0 - 1e-9
