@@ -2,8 +2,9 @@
 PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
-# Two installs: the package alone (what `make demo` runs on) and with the test extras (ray,
-# playwright, hypothesis, the peers: what `make test`, `bench` and `lint` need).
+# Two installs: the package with its peer planners, ruckig and toppra (what `make demo` and every
+# shipped scenario run on), and with the test extras (ray, playwright, hypothesis: what
+# `make test`, `bench` and `lint` need).
 STAMP_DEMO := $(VENV)/.installed-demo
 STAMP_TEST := $(VENV)/.installed-test
 # Every install takes its versions from the lock (a pip constraints file; see README, "Versions").
@@ -24,7 +25,7 @@ $(BIN)/python:
 INSTALL := PYTHONWARNINGS="ignore:Editable installation" $(PIP) install --quiet -c $(LOCK) -e
 
 $(STAMP_DEMO): pyproject.toml $(LOCK) | $(BIN)/python
-	$(INSTALL) .
+	$(INSTALL) ".[peers]"
 	touch $@
 
 # The test install holds the demo's, so it stamps both: `make test` then `make demo` installs once.

@@ -28,7 +28,10 @@ from trajsim.planners._jerk_segments import union_pieces
 from trajsim.task import JointTask
 from trajsim.trajectory import PiecewisePolynomial
 
-_HINT = "pip install trajsim[peers]"
+_HINT = (
+    "install the peer planners: `make demo` in a checkout (or `.venv/bin/pip install -e '.[peers]'`), "
+    "`pip install 'trajsim[peers]'` otherwise"
+)
 
 
 def _finite(limits: JointLimits, names: tuple[str, ...], who: str) -> list[np.ndarray]:
