@@ -515,3 +515,26 @@ def test_compare_reads_bench_folders_and_refuses_what_is_not_a_result(tmp_path: 
         assert len(err.splitlines()) == 1 and err.startswith("trajsim: error: ") and "results" in err
     assert main(["compare", str(a), str(a), "--tolerance", "ringing_hz=1"]) == 2  # not gated: no direction
     assert "--tolerance" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "said"),
+    [(["run", "scenarios/quickstart.toml", "--planer", "quintic"],
+      "trajsim run: error: unrecognized arguments: --planer quintic; did you mean --planner? "
+      "(see `trajsim run --help`)"),
+     (["run"], "trajsim run: error: the following arguments are required: scenario "
+               "(see `trajsim run --help`)"),
+     (["sweep", "--jobs", "x"], "trajsim sweep: error: argument --jobs: invalid int value: 'x' "
+                                "(see `trajsim sweep --help`)"),
+     (["modes", "panda", "--pose", "1,2"], "trajsim modes: error: --pose: must be 7 numbers (one per joint "
+                                           "of panda), got 2")],
+    ids=["misspelt flag", "missing argument", "bad value", "a command's flag"],
+)  # fmt: skip
+def test_a_bad_command_line_is_one_line_naming_the_command(capsys, argv: list[str], said: str) -> None:
+    """argparse's own errors print the top-level usage block and, for a subcommand's unknown flag,
+    no command at all: here they are one line naming the command, with the flag that was meant."""
+    with pytest.raises(SystemExit) as stop:
+        assert main(argv) == 2  # the modes case returns; the argparse ones exit
+        raise SystemExit(2)
+    assert stop.value.code == 2
+    assert capsys.readouterr().err.splitlines() == [said]

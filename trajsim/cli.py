@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import difflib
 import math
 import sys
+import typing
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -18,9 +20,25 @@ from trajsim import __version__
 from trajsim.errors import ExitCode, PlannerError, ScenarioError, TrajsimError, one_line
 
 
-def _err(message: str) -> None:
+def _err(message: str, prog: str = "trajsim") -> None:
     # One line whatever the message holds: text from the user's file may carry newlines.
-    print(f"trajsim: error: {one_line(message)}", file=sys.stderr)
+    print(f"{prog}: error: {one_line(message)}", file=sys.stderr)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a bad command line gets one line naming the command, as bad input does
+    everywhere else (argparse's own error prints the usage block of the top-level parser)."""
+
+    def error(self, message: str) -> typing.NoReturn:
+        _err(f"{message} (see `{self.prog} --help`)", self.prog)
+        sys.exit(ExitCode.BAD_INPUT)
+
+    def unrecognized(self, extra: Sequence[str]) -> typing.NoReturn:
+        """Refuse arguments this command does not take, suggesting the flag that was meant."""
+        known = [o for a in self._actions for o in a.option_strings]
+        guesses = [m for x in extra if x.startswith("-") for m in difflib.get_close_matches(x, known, 1)]
+        hint = f"; did you mean {', '.join(guesses)}?" if guesses else ""
+        self.error(f"unrecognized arguments: {' '.join(extra)}{hint}")
 
 
 def _output_file(flag: str, path: str | None) -> None:
@@ -625,7 +643,7 @@ def _live_flags(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="trajsim", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="trajsim", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"trajsim {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -739,14 +757,24 @@ def build_parser() -> argparse.ArgumentParser:
         "--web", action="store_true", help="serve it to a browser with Rerun's web viewer (no display needed)"
     )
     p.set_defaults(func=cmd_view)
+    parser.commands = sub.choices  # the command parsers, for errors that name their command
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        parser.commands[args.command].unrecognized(extra)
     try:
         return args.func(args)
+    except ScenarioError as exc:
+        if exc.path.startswith("trajsim "):  # a flag of a command, not a field of a file
+            _err(f"{exc.field}: {exc.message}" if exc.field else exc.message, exc.path)
+        else:
+            _err(str(exc))
+        return ExitCode.BAD_INPUT
     except TrajsimError as exc:
         _err(str(exc))
         return ExitCode.BAD_INPUT

@@ -218,7 +218,7 @@ def test_a_misspelled_tolerance_metric_is_bad_input(first_run, capsys) -> None:
     err = capsys.readouterr().err.strip()
     assert code == 2
     assert err.startswith(
-        "trajsim: error: trajsim bench: --tolerance: 'trackng_rms_rad' is not a gated metric; known: "
+        "trajsim bench: error: --tolerance: 'trackng_rms_rad' is not a gated metric; known: "
     )
     assert "tracking_rms_rad" in err and len(err.splitlines()) == 1 and not out.exists()
 
