@@ -143,6 +143,21 @@ def test_plan_passes_the_planners_own_refusals_on() -> None:
         trajsim.plan("quintic", [0.0, 1.0], duration="long")
 
 
+def test_plan_refuses_a_waypoint_outside_the_robots_range_as_a_scenario_does(tmp_path) -> None:
+    """The Panda's joint 1 stops at +-2.8973 rad (its robot.toml): a waypoint at 9 rad is refused
+    by the API in the words the scenario check uses; on the bound it is planned."""
+    home = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+    said = r"^`waypoints\[1\]`: joint 0 = 9.0 is outside its limits \[-2.8973, 2.8973\]$"
+    with pytest.raises(ValueError, match=said):
+        trajsim.plan("quintic", [home, [9.0, *home[1:]]], [0.0, 1.0], robot="panda")
+    assert trajsim.plan("lspb", [home, [2.8973, *home[1:]]], [0.0, 2.0], robot="panda").duration == 2.0
+    scenario = tmp_path / "far.toml"
+    scenario.write_text(QUICKSTART.read_text().replace("[0.8, -0.3, 0.4, -1.8, 0.3, 1.9, 0.2]",
+                                                       "[9.0, -0.3, 0.4, -1.8, 0.3, 1.9, 0.2]"))  # fmt: skip
+    with pytest.raises(ScenarioError, match=r"joint 0 = 9.0 is outside its limits \[-2.8973, 2.8973\]"):
+        trajsim.run(scenario)
+
+
 def test_load_scenario_from_a_mapping_is_the_file_and_errors_name_the_mapping() -> None:
     data = tomllib.loads(QUICKSTART.read_text())
     from_file, from_mapping = trajsim.load_scenario(QUICKSTART), trajsim.load_scenario(data)

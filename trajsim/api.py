@@ -73,7 +73,8 @@ def plan(
         PlannerError: an unknown kind, a Cartesian kind, an option the kind does not take, an
             option of the wrong type, or an array argument that is ragged, not numbers or too
             large for a float; the message names it.
-        ValueError: inputs the planner refuses (shapes, times, limits), naming the argument.
+        ValueError: inputs the planner refuses (shapes, times, limits, a waypoint outside the
+            joint range), naming the argument.
 
     Examples:
         >>> import trajsim
@@ -124,6 +125,7 @@ def plan(
         if isinstance(value, int) and not isinstance(value, bool) and abs(value) > sys.float_info.max:
             raise PlannerError(f"planner kind {kind!r}: `{key}` is an integer too large for a float")
     joint_limits = _limits(robot, limits, task.dof)
+    _check_waypoints(task.waypoints, joint_limits)
     extra = {}
     if options.get("torque") is True and "inverse_dynamics" in inspect.signature(spec.factory).parameters:
         extra["inverse_dynamics"] = _dynamics(robot, kind)
@@ -194,6 +196,17 @@ def _limits(robot: str | None, limits: Any, dof: int) -> JointLimits:
     if joint_limits.dof != dof:
         raise ValueError(f"`waypoints` have {dof} joints but {where} has {joint_limits.dof}")
     return joint_limits
+
+
+def _check_waypoints(waypoints: np.ndarray, joint_limits: JointLimits) -> None:
+    """Refuse a waypoint outside the joint range, by the rule a scenario's waypoints obey."""
+    from trajsim.limits import check_within
+
+    for k, q in enumerate(waypoints):
+        try:
+            check_within(q, joint_limits.position_lower, joint_limits.position_upper)
+        except ValueError as exc:
+            raise ValueError(f"`waypoints[{k}]`: {exc}") from None
 
 
 def _robot_spec(robot: str):
