@@ -330,6 +330,8 @@ def test_a_shaped_planner_plans_longer_by_the_shaper(tmp_path):
         ('{ kind = "zv", frequency_hz = nan }', "", "planners[1].shaper.frequency_hz"),
         ('{ kind = "zv", frequency_hz = 5.0, damping = 1.5 }', "", "planners[1].shaper.damping"),
         ('{ kind = "zv", frequency_hz = 1e-200 }', "", "planners[1].shaper.frequency_hz"),  # lasts too long
+        ('{ kind = "zvd", frequency_hz = 9800 }', "", "planners[1].shaper.frequency_hz"),  # within a step
+        ('{ kind = "moving_average", frequency_hz = [5.0, 250.0] }', "", "planners[1].shaper.frequency_hz"),
         ('{ kind = "moving_average", frequency_hz = [5.0, 0] }', "", "planners[1].shaper.frequency_hz"),
         ('"zv"', "", "planners[1].shaper"),
         ('{ kind = "zv", frequency_hz = 5.0 }', '\n[[planners]]\nkind = "dmp"\ndemo_from = "plain"\n'
@@ -341,6 +343,13 @@ def test_bad_shapers_exit_2_with_one_line_naming_file_and_field(tmp_path, shaper
     code, err = _cli(path)
     assert code == ExitCode.BAD_INPUT
     assert err.count("\n") == 1 and str(path) in err and field in err, err
+
+
+def test_a_shaper_just_below_half_the_simulation_rate_is_planned(tmp_path):
+    """At this scenario's 2 ms step the shapers' limit is 250 Hz: 249 Hz plans (ZV's second impulse
+    half a period, 2.008 ms, on)."""
+    planned = validate(load_scenario(_scenario(tmp_path, '{ kind = "zv", frequency_hz = 249.0 }')))
+    assert planned["shaped"].shaped.to_dict()["times_s"] == pytest.approx([0.0, 1 / 498.0])
 
 
 def test_a_shaper_on_a_cartesian_planner_is_refused(tmp_path):

@@ -500,3 +500,14 @@ def test_a_preset_value_the_scenario_conflicts_with_names_the_scenario(tmp_path:
     (tmp_path / "sub" / "s.toml").write_text(text + "control_delay_s = 0.0007\n")
     code, lines = answer(["validate", "sub/s.toml"])
     assert code == 2 and "sub/s.toml: plant.preset: control_rate_hz of the robot's realistic" in lines[0]
+
+
+def test_a_run_just_over_the_step_cap_says_by_how_much(tmp_path: Path) -> None:
+    """2000 s of task and 0.5 s of settle at 1 ms is 2,000,500 steps, 500 over the 2,000,000 cap:
+    the message writes both the same way (it once read "2e+06 ...; at most 2,000,000")."""
+    path = tmp_path / "long.toml"
+    text = GOAL_CHANGE.replace("times = [0.0, 0.1]", "times = [0.0, 2000.0]").format(goal="[0.3, 0.2]")
+    path.write_text(text.replace("[robot]", "[sim]\ntimestep = 0.001\n[robot]"))
+    said = (f"trajsim: error: {path}: task.times: 2000.5 s at a 0.001 s timestep is 2,000,500 simulation "
+            "steps; at most 2,000,000 are allowed")
+    assert answer(["validate", str(path)]) == (2, [said])

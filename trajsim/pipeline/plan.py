@@ -23,7 +23,7 @@ from trajsim.planners import registry
 from trajsim.planners.registry import PlannerSpec
 from trajsim.planners.shaping import Shaped, ShaperError, length_s, shape
 from trajsim.retime import KINEMATIC, retime
-from trajsim.scenario.parse import PlannerConfig, Scenario, check_step_count
+from trajsim.scenario.parse import PlannerConfig, Scenario, check_step_count, steps_text
 from trajsim.task import CartesianTask, JointTask
 from trajsim.trajectory import OnlineGenerator, PiecewisePolynomial, RollsOut, Sample, Trajectory, max_delay_s
 
@@ -117,7 +117,7 @@ def _check_run_length(scenario: Scenario, where: str, reference: Any) -> None:
     seconds = float(reference.duration) + delay + scenario.sim.settle_s
     steps = seconds / scenario.sim.timestep_s
     counted = (f"runs {seconds:.6g} s (duration, delay and settle) at a {scenario.sim.timestep_s:g} s "
-               f"timestep: {steps:.3g} simulation steps")
+               f"timestep: {steps_text(steps)} simulation steps")
     check_step_count(scenario.path, where, steps, counted)
 
 
@@ -217,6 +217,12 @@ def _shape(scenario: Scenario, config: PlannerConfig, reference: Any, modes: Mod
             shaper = shaper.with_modes(modes(np.asarray(scenario.task.waypoints[-1], float)))
         except (ShaperError, ValueError) as exc:
             raise ScenarioError(str(scenario.path), field, str(exc)) from None
+    nyquist = 0.5 / scenario.sim.timestep_s
+    for f in shaper.frequencies_hz:
+        if f >= nyquist:  # its impulses (or its average) would fall within one simulation step
+            why = (f"{f:g} Hz is not below half the simulation's rate ({nyquist:g} Hz at a "
+                   f"{scenario.sim.timestep_s:g} s timestep): a shaper that short is lost between two steps")
+            raise ScenarioError(str(scenario.path), field, why)
     # Refused before it is built: a shaper of a very low frequency lasts past the step cap.
     _check_run_length(scenario, field, _Lasting(reference.duration + length_s(shaper)))
     return shape(reference, shaper)

@@ -293,6 +293,11 @@ def _sim(r: TableReader) -> SimConfig:
     return SimConfig(timestep, r.number("settle", 0.5, nonnegative=True), tolerance)
 
 
+def steps_text(steps: float) -> str:
+    """A step count as the cap is written (2,000,500), so one just over it does not read as equal."""
+    return f"{steps:,.0f}" if steps < 1e15 else f"{steps:.3g}"
+
+
 def check_step_count(path: str | Path, field_name: str, steps: float, counted: str) -> None:
     """Refuse more than MAX_SIM_STEPS steps (or samples), which would exhaust memory before the
     run ended: the one place the cap is applied (`counted` says what was counted, and how)."""
@@ -305,7 +310,8 @@ def _check_sim_length(path: Path, sim: SimConfig, task: TaskConfig) -> None:
     total_s = _last_time(task) + sim.settle_s
     for field_name, seconds in (("sim.settle", sim.settle_s), ("task.times", total_s)):
         steps = seconds / sim.timestep_s
-        counted = f"{seconds:.6g} s at a {sim.timestep_s:g} s timestep is {steps:.3g} simulation steps"
+        counted = (f"{seconds:.6g} s at a {sim.timestep_s:g} s timestep is "
+                   f"{steps_text(steps)} simulation steps")
         check_step_count(path, field_name, steps, counted)
 
 
