@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 
 import matplotlib
@@ -23,14 +24,15 @@ PLOTTED = (
 )
 
 
-def distribution_plots(db_path: Path, out: Path) -> list[Path]:
-    """One box plot per metric (all planners side by side) in `out/`; returns the files."""
+def distribution_plots(db_path: Path, out: Path, metrics: Iterable[str] = ()) -> list[Path]:
+    """One box plot per metric (all planners side by side) in `out/`, `PLOTTED` and `metrics` (those
+    the scenario's `[expect]` names); returns the files."""
     db = SweepDB(db_path)
     rows = list(db.rows())
     db.close()
     planners = sorted({r["planner"] for r in rows})
     written = []
-    for key in PLOTTED:
+    for key in dict.fromkeys([*PLOTTED, *metrics]):
         data = [[r[key] for r in rows if r["planner"] == p and r[key] is not None] for p in planners]
         if not any(data):
             continue

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import shutil
+import tomllib
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -67,16 +68,30 @@ def _cell(text: str, width: int) -> str:
     return text if len(text) <= width else text[: max(width - 1, 0)] + "\u2026"
 
 
-def summary_table(stats: dict[str, Any], width: int | None = None) -> str:
+def expected_metrics(scenario_text: str) -> tuple[str, ...]:
+    """The metrics a scenario's `[expect]` names ("septic.ringing_rad" gives ringing_rad), in
+    order: what its author asks about, so what the summary shows first."""
+    try:
+        expect = tomllib.loads(scenario_text).get("expect", {})
+    except tomllib.TOMLDecodeError:
+        return ()
+    keys = (k.split(".", 1)[1].replace(".", "_") for k in expect if isinstance(k, str) and "." in k)
+    columns = (f"viol_{k.removeprefix('violations_')}" if k.startswith("violations_") else k for k in keys)
+    return tuple(dict.fromkeys(k for k in columns if k in METRIC_COLUMNS))
+
+
+def summary_table(stats: dict[str, Any], width: int | None = None, metrics: Iterable[str] = ()) -> str:
     """A terminal table of at most `width` columns (default: the terminal's): status counts per
-    planner, then per metric its median, p95 and worst with the worst trial (--replay it).
+    planner, then per metric (`metrics`, then `SUMMARY_METRICS`) its median, p95 and worst with
+    the worst trial (--replay it); "-" for the trial when every trial gave the same value.
 
     One row per planner and metric, so that four metrics fit 80 columns whatever the planners'
     number; a label too long for the width is cut, never wrapped.
     """
     width = shutil.get_terminal_size().columns if width is None else width
     numbers = 4 * _NUMBER  # median, p95, worst, trial
-    names = [f"  {p}" for p in stats] + list(SUMMARY_METRICS) + ["planner"]
+    shown = tuple(dict.fromkeys([*metrics, *SUMMARY_METRICS]))
+    names = [f"  {p}" for p in stats] + list(shown) + ["planner"]
     label = max(12, min(max(len(n) for n in names), width - numbers))
     head = f"{'planner':{label}s} {'ok':>5s} {'div':>5s} {'fail':>5s}"
     lines = [head]
@@ -84,13 +99,13 @@ def summary_table(stats: dict[str, Any], width: int | None = None) -> str:
         lines.append(f"{_cell(planner, label):{label}s} {e['ok']:5d} {e['diverged']:5d} {e['failed']:5d}")
     lines.append("")
     lines.append(f"{'':{label}s}" + "".join(f"{h:>{_NUMBER}s}" for h in ("median", "p95", "worst", "trial")))
-    for key in SUMMARY_METRICS:
+    for key in shown:
         lines.append(_cell(key, label + numbers))
         for planner, e in stats.items():
             m = e["metrics"].get(key)
             cells = ["-"] * 4 if m is None else [f"{m[k]:.3g}" for k in ("median", "p95", "worst")]
             if m is not None:
-                cells.append(str(m["worst_trial"]))
+                cells.append("-" if m["worst"] == m["mean"] else str(m["worst_trial"]))
             row = "".join(f"{c:>{_NUMBER}s}" for c in cells)
             lines.append(f"{_cell('  ' + planner, label):{label}s}{row}")
     return "\n".join(lines)

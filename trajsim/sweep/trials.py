@@ -26,7 +26,7 @@ from trajsim.results import Status
 from trajsim.scenario.sweep_table import SweepPlan, parse_sweep, trial_document
 from trajsim.sweep.db import SweepDB
 from trajsim.sweep.ray_cluster import ray_connect, ray_trials
-from trajsim.sweep.stats import export_csv, statistics, summary_table
+from trajsim.sweep.stats import expected_metrics, export_csv, statistics, summary_table
 from trajsim.toml_write import dumps
 
 if TYPE_CHECKING:
@@ -220,9 +220,14 @@ def _open_db(db_path: Path, scenario: Scenario, seed: int, trials: int) -> Sweep
         "trajsim_version": __version__,
     }
     old = db.config()
-    if old and any(old.get(k) != config[k] for k in ("scenario_text", "seed", "trials")):
+    differ = [k for k in ("scenario_text", "seed", "trials") if old and old.get(k) != config[k]]
+    if differ:
         db.close()
-        raise ScenarioError(str(db_path), "--resume", "the sweep there has another scenario, seed or trials")
+        said = {"scenario_text": "the scenario's text differs"} | {
+            k: f"{k} {old.get(k)} there, {config[k]} here" for k in ("seed", "trials")
+        }
+        why = f"{'; '.join(said[k] for k in differ)}: resume with the same, or use another --out"
+        raise ScenarioError(str(db_path), "--resume", why)
     db.set_config(config)
     return db
 
@@ -238,7 +243,8 @@ def replay(db_path: Path, trial: int, out: Path) -> Path:
         raise ScenarioError(str(db_path), "--replay", "no sweep there to replay")
     trials = int(config["trials"])
     if not 0 <= trial < trials:
-        raise ScenarioError(str(db_path), "--replay", f"trial must be in [0, {trials}), got {trial}")
+        why = f"trial must be in [0, {trials}) (trials count from 0), got {trial}"
+        raise ScenarioError(str(db_path), "--replay", why)
     from trajsim.robot_spec import find_robot
 
     document = tomllib.loads(config["scenario_text"])
@@ -296,7 +302,7 @@ def _export_finished(db_path: Path, scenario: str | None) -> list[Path]:
     rows = list(db.rows())
     done = len(db.done_trials())
     db.close()
-    print(summary_table(statistics(rows)))
+    print(summary_table(statistics(rows), metrics=expected_metrics(config["scenario_text"])))
     if done < int(config["trials"]):
         print(f"note: {done} of {config['trials']} trials are done; continue with --resume", file=sys.stderr)
     return [export_csv(db_path, db_path.parent / "results.csv")]
@@ -316,7 +322,8 @@ def sweep_command(args) -> int:
         _wrote(_export_finished(db_path, args.scenario))
         return ExitCode.OK
     scenario = args.scenario
-    if scenario is None and args.resume:
+    resumed = _sweep_config(db_path, "--resume") if args.resume and db_path.exists() else {}
+    if scenario is None and args.resume:  # the folder's own (a missing sweep says so)
         scenario = _sweep_config(db_path, "--resume")["scenario_path"]
     if scenario is None:
         why = "a scenario file is needed to run a sweep (--replay, --export and --resume read --out's)"
@@ -337,8 +344,8 @@ def sweep_command(args) -> int:
         run_sweep(
             scenario,
             args.out,
-            trials=args.trials,
-            seed=args.seed,
+            trials=args.trials if args.trials is not None or not resumed else int(resumed["trials"]),
+            seed=args.seed if args.seed is not None or not resumed else int(resumed["seed"]),
             jobs=args.jobs,
             ray_address=args.ray,
             resume=args.resume,
@@ -349,15 +356,16 @@ def sweep_command(args) -> int:
         return ExitCode.INTERRUPTED
     db = SweepDB(db_path)
     stats = statistics(db.rows())
+    asked = expected_metrics(db.config()["scenario_text"])
     db.close()
     written = [db_path, write_json(out / "stats.json", {"trajsim_version": __version__, "planners": stats})]
-    print(summary_table(stats))
+    print(summary_table(stats, metrics=asked))
     if args.export == "csv":
         written.append(export_csv(db_path, out / "results.csv"))
     try:
         from trajsim.sweep.plots import distribution_plots
 
-        written += distribution_plots(db_path, out)
+        written += distribution_plots(db_path, out, asked)
     except ImportError:  # matplotlib missing: the numbers are all there, only pictures are not
         pass
     _wrote(written)
