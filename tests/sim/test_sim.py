@@ -448,3 +448,28 @@ def test_kept_body_poses_end_with_a_diverged_log(planar, cfg):
     assert log.diverged and log.steps == 26
     np.testing.assert_array_equal(log.body_rows, [0, 10, 20])
     assert log.body_pos.shape[0] == log.body_quat.shape[0] == 3 and np.all(np.isfinite(log.body_pos))
+
+
+@pytest.mark.parametrize("name", ["panda", "jaco", "ur5e"])
+def test_inverse_and_gravity_is_mujocos_inverse_dynamics_and_at_rest(name):
+    """One pass gives what two `mj_inverse` passes give: the reference's inverse dynamics, bit for
+    bit, and g(q) equal to `mj_inverse(q, 0, 0)` bit for bit wherever it says so (`at_rest`); the
+    jaco's friction loss is a constraint MuJoCo keeps at rest, so there it must say no."""
+    from trajsim.sim.dynamics import inverse_and_gravity, reference_dynamics
+
+    robot = load_robot(name)
+    rng = np.random.default_rng(3)
+    lo, hi = robot.spec.limits.position_lower, robot.spec.limits.position_upper
+    q = rng.uniform(np.maximum(lo, -3.0), np.minimum(hi, 3.0), (50, robot.dof))
+    qd, qdd = rng.normal(0, 1, q.shape), rng.normal(0, 5, q.shape)
+    tau, g, at_rest = inverse_and_gravity(robot.model, robot, q, qd, qdd)
+    assert np.array_equal(tau, reference_dynamics(robot, q, qd, qdd, path=False)[0])
+    rest = reference_dynamics(robot, q, 0 * qd, 0 * qdd, path=False)[0]
+    frictionloss = bool(np.any(robot.model.dof_frictionloss))
+    assert at_rest is not frictionloss
+    if at_rest:
+        assert np.array_equal(g, rest)
+    beyond = q.copy()
+    beyond[0, 0] = hi[0] + 0.1  # a joint limit crossed: a constraint at rest
+    if np.isfinite(hi[0]) and robot.model.jnt_limited[robot.model.joint(robot.spec.joint_names[0]).id]:
+        assert not inverse_and_gravity(robot.model, robot, beyond, qd, qdd)[2]

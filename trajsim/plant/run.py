@@ -22,6 +22,7 @@ from trajsim.plant.loop import measurement_noise, plant_loop
 from trajsim.plant.model import plant_index, plant_model, prime_actuators, set_initial_state
 from trajsim.sim.controllers import ControllerConfig
 from trajsim.sim.disturbances import Disturbance, Payload, Push, add_payloads, push_schedule
+from trajsim.sim.dynamics import inverse_and_gravity
 from trajsim.sim.joint_impedance import ImpedancePlan
 from trajsim.sim.log import reference_samples
 from trajsim.sim.pid_rollout import feedforward, pid_variant, run_rollout
@@ -48,11 +49,14 @@ def _motor_commands(robot: Robot, nominal: mujoco.MjModel, ref, kd: np.ndarray, 
     """(motor feed-forward, PID setpoint), (T, dof) each, along a sampled reference: its inverse
     dynamics plus K_d times the setpoint's rate, the setpoint the reference (a servo's motor
     reference when `stiffness` is given)."""
-    ff = feedforward(nominal, robot, *ref)
     setpoint, rate = ref[0], ref[1]
-    if stiffness is not None:
-        rest = np.zeros_like(ref[0])
-        static = feedforward(nominal, robot, ref[0], rest, rest)  # g(q_ref): the gear's static load
+    if stiffness is None:
+        ff = feedforward(nominal, robot, *ref)
+    else:  # g(q_ref), the gear's static load, in the same pass (a second mj_inverse at rest where not equal)
+        ff, static, at_rest = inverse_and_gravity(nominal, robot, *ref)
+        if not at_rest:
+            rest = np.zeros_like(ref[0])
+            static = feedforward(nominal, robot, ref[0], rest, rest)
         setpoint, rate = motor_reference(static, ref[0], ref[1], stiffness, h)
     return ff + kd * rate, setpoint
 

@@ -50,3 +50,44 @@ def reference_dynamics(
         if ee is not None:
             ee[k] = site_xpos[site]
     return tau, ee
+
+
+def inverse_and_gravity(
+    model: mujoco.MjModel, robot: Robot, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """(tau, g, at_rest), tau and g (T, dof): `model`'s inverse dynamics along a reference and its
+    gravity g(q) at the reference's angles, in one pass.
+
+    After each row's `mj_inverse` the kinematics at q are in place, so g is the Newton-Euler bias
+    at zero velocity on them (`mj_comVel` with qvel = 0, then `mj_rne`): a third of a second
+    `mj_inverse` pass at rest. `at_rest` says whether g is also what `mj_inverse(q, 0, 0)` gives,
+    bit for bit: it adds only M 0 - qfrc_passive - qfrc_constraint, all zero unless the model has
+    a force at rest (a joint spring, gravity compensation) or a row has an active constraint (a
+    joint limit crossed); the caller takes `mj_inverse` at rest where it is False.
+    """
+    data = mujoco.MjData(model)
+    qa, da = contiguous_index(robot.qpos_adr), contiguous_index(robot.dof_adr)
+    whole = isinstance(da, slice) and (da.start, da.stop) == (0, model.nv)
+    qpos, qvel, qacc, qfrc = data.qpos, data.qvel, data.qacc, data.qfrc_inverse
+    if isinstance(qa, slice) and isinstance(da, slice):  # views: a row is written in one setitem each
+        qpos, qvel, qacc, qfrc, qa, da = qpos[qa], qvel[da], qacc[da], qfrc[da], slice(None), slice(None)
+    tau, g = np.empty_like(q), np.empty_like(q)
+    bias = np.zeros(model.nv)
+    inverse, com_vel, rne = mujoco.mj_inverse, mujoco.mj_comVel, mujoco.mj_rne
+    constrained = False
+    for qk, qdk, qddk, tk, gk in zip(q, qd, qdd, tau, g, strict=True):
+        qpos[qa] = qk
+        qvel[da] = qdk
+        qacc[da] = qddk
+        inverse(model, data)
+        tk[:] = qfrc[da]
+        constrained = constrained or data.nefc > 0
+        qvel[da] = 0.0
+        com_vel(model, data)
+        if whole:
+            rne(model, data, 0, gk)
+        else:
+            rne(model, data, 0, bias)
+            gk[:] = bias[contiguous_index(robot.dof_adr)]
+    rest_force = np.any(model.jnt_stiffness) or np.any(model.body_gravcomp) or np.any(model.tendon_stiffness)
+    return tau, g, not (constrained or rest_force)

@@ -54,7 +54,7 @@ import numpy as np
 
 from trajsim.controller_config import ControllerConfig
 from trajsim.plant.config import PlantConfig
-from trajsim.sim.dynamics import contiguous_index
+from trajsim.sim.dynamics import inverse_and_gravity
 from trajsim.sim.robot import Robot
 
 LIBFRANKA_STIFFNESS = (3000.0, 3000.0, 3000.0, 2500.0, 2500.0, 2000.0, 2000.0)
@@ -119,22 +119,7 @@ def impedance_feedforward(
     c(q_d, qd_d), the inverse dynamics of `model` (the controller's) less its gravity, and
     g(q_d), the static torque the gear carries to the link (its deflection, K^-1 g, is what the
     motor reference holds: Ott et al.'s static equivalence)."""
-    data = mujoco.MjData(model)
-    qa, da = contiguous_index(robot.qpos_adr), contiguous_index(robot.dof_adr)
-    qpos, qvel, qacc, qfrc = data.qpos, data.qvel, data.qacc, data.qfrc_inverse
-    g = np.zeros(model.nv)
-    inverse, com_vel, rne = mujoco.mj_inverse, mujoco.mj_comVel, mujoco.mj_rne
-    ff, grav = np.empty_like(q), np.empty_like(q)
-    for k in range(q.shape[0]):
-        qpos[qa] = q[k]
-        qvel[da] = qd[k]
-        qacc[da] = qdd[k]
-        inverse(model, data)
-        ff[k] = qfrc[da]
-        qvel[da] = 0.0  # g(q_d): the bias at rest, on the kinematics mj_inverse computed
-        com_vel(model, data)
-        rne(model, data, 0, g)
-        grav[k] = g[da]
+    ff, grav, _ = inverse_and_gravity(model, robot, q, qd, qdd)  # g: the bias at rest, as the law's
     ff -= grav
     return ff, grav
 
