@@ -19,7 +19,7 @@ from trajsim.plant.config import PlantConfig
 from trajsim.plant.friction import gaz_friction_fn
 from trajsim.plant.model import PlantIndex, link_and_motor_rows, prime_actuators
 from trajsim.sim.log import body_pose_arrays
-from trajsim.sim.pid_rollout import BAD_STATE, PidVariant, divergence_text
+from trajsim.sim.pid_rollout import PidVariant, bad_state_counters, divergence_text
 
 
 def drive_loop_applies(plant: PlantConfig, h: float, online: bool) -> bool:
@@ -61,26 +61,30 @@ def drive_loop(
     width = variant.ee_quat_adr + 4  # tau, ee_pos, ee_quat: the variant's first sensors
     lsens = np.empty((n, width))
     lbp, lbq = body_pose_arrays(body_rows.size, model.nbody)
+    every_pose = body_rows.size == n  # every step's poses (no row test per step)
     pose_at, j = [*body_rows.tolist(), n], 0
-    qpos, qvel, qacc, ctrl, sens = data.qpos, data.qvel, data.qacc, data.ctrl, data.sensordata
-    xpos, xquat = data.xpos, data.xquat
+    # MjData views taken once: basic indexing gives views into the live arrays, which each step
+    # refreshes in place, where indexing per step costs a new view (or a gather) every time.
+    qpos, qvel, qacc, ctrl = data.qpos, data.qvel, data.qacc, data.ctrl
+    motor_q = qpos[mq] if isinstance(mq, slice) else None
+    motor_qd = qvel[md] if isinstance(md, slice) else None
+    sens, xpos, xquat = data.sensordata[:width], data.xpos, data.xquat
+    applied_m = data.qfrc_applied[md] if isinstance(md, slice) else np.zeros(dof)
+    xfrc_applied = data.xfrc_applied.reshape(-1)
+    bad, clean = bad_state_counters(data)
+    step = mujoco.mj_step
     ctrl_p = ctrl[variant.pids[0] : variant.pids[-1] + 1]
     contiguous = np.array_equal(variant.pids, variant.pids[0] + np.arange(dof))
-    applied_m = data.qfrc_applied[md] if isinstance(md, slice) else np.zeros(dof)
-    applied_copy = not isinstance(md, slice)
-    xfrc_applied = data.xfrc_applied.reshape(-1)
     x, t = np.empty(dof), np.empty(dof)
-    bad = [data.warning[int(w)] for w in BAD_STATE]
-    step = mujoco.mj_step
     out_rows, div_k = n, None
     for k in range(n):
         lqpos[k] = qpos
         lqvel[k] = qvel
         ctrl[:] = rows[k]
         if res > 0.0:  # the sensed angle's rounding: setpoint - (Q(x) - x), x = q + n
-            np.add(qpos[mq], noise_q[k], out=x)
-            np.multiply(x, inv_res, out=t)
-            np.rint(t, out=t)
+            np.add(motor_q if motor_q is not None else qpos[mq], noise_q[k], x)
+            np.multiply(x, inv_res, t)
+            np.rint(t, t)
             t *= res
             t -= x
             if contiguous:
@@ -90,18 +94,18 @@ def drive_loop(
         if k == 0:  # lag and delay line start as if this command had always been applied
             prime_actuators(model, data, ctrl)
         if friction is not None:
-            friction(qvel[md], applied_m)
-            if applied_copy:
+            friction(motor_qd if motor_qd is not None else qvel[md], applied_m)
+            if motor_qd is None:
                 data.qfrc_applied[md] = applied_m
         if xfrc is not None:
             xfrc_applied[:] = xfrc[k]
         step(model, data)
-        if bad[0].number or bad[1].number or bad[2].number or bad[3].number:
+        if bad.tobytes() != clean:
             out_rows, div_k = k, k
             break
         lqacc[k] = qacc
-        lsens[k] = sens[:width]
-        if k == pose_at[j]:
+        lsens[k] = sens
+        if every_pose or k == pose_at[j]:
             lbp[j] = xpos
             lbq[j] = xquat
             j += 1

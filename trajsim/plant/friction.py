@@ -20,11 +20,11 @@ def gaz_friction_fn(phi: np.ndarray):
     buf = np.empty_like(p1)
 
     def resisting(qd: np.ndarray, out: np.ndarray) -> None:
-        np.multiply(slope, qd, out=buf)
-        np.add(buf, offset, out=buf)
-        np.tanh(buf, out=buf)
-        np.multiply(buf, scale, out=buf)
-        np.subtract(buf, shift, out=out)
+        np.multiply(slope, qd, buf)
+        np.add(buf, offset, buf)
+        np.tanh(buf, buf)
+        np.multiply(buf, scale, buf)
+        np.subtract(buf, shift, out)
 
     return resisting
 

@@ -47,6 +47,16 @@ _T0_S = 1.0
 """Simulated time at which a rollout starts (s); see `run_rollout`."""
 
 
+def bad_state_counters(data: mujoco.MjData) -> tuple[np.ndarray, bytes]:
+    """A live view of `data`'s counters of the `BAD_STATE` warnings and their bytes when none was
+    raised: a loop checks ``view.tobytes() != clean`` after each step, one call where reading the
+    four counters one by one takes four."""
+    ids = sorted(int(w) for w in BAD_STATE)
+    assert ids == list(range(ids[0], ids[0] + len(ids))), ids  # adjacent in mjtWarning
+    view = data.warning.number[ids[0] : ids[-1] + 1]
+    return view, bytes(view.nbytes)
+
+
 def divergence_text(data: mujoco.MjData) -> str | None:
     """MuJoCo's text of the first bad-state warning raised in `data`, or None."""
     for w in BAD_STATE:
