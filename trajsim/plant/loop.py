@@ -34,7 +34,7 @@ from trajsim.sim.controllers import ControllerConfig, motor_ids
 from trajsim.sim.dynamics import contiguous_index
 from trajsim.sim.joint_impedance import ImpedancePlan
 from trajsim.sim.log import body_pose_arrays, close_loop_log, reference_rows
-from trajsim.sim.pid_rollout import BAD_STATE, divergence_text
+from trajsim.sim.pid_rollout import bad_state_counters, divergence_text
 from trajsim.sim.servo import motor_angle
 
 
@@ -121,13 +121,22 @@ def plant_loop(
     xpos, xquat, site_xpos, site_xmat = data.xpos, data.xquat, data.site_xpos, data.site_xmat
     # A view when the motor dofs are evenly spaced (basic indexing), else a buffer copied in.
     applied_m = data.qfrc_applied[md] if isinstance(md, slice) else np.zeros(dof)
-    applied_copy = not isinstance(md, slice)
     xfrc_applied = data.xfrc_applied.reshape(-1)
     cqpos, cqvel, cqacc, cfrc = cdata.qpos, cdata.qvel, cdata.qacc, cdata.qfrc_inverse
     sid = robot.ee_site_id
-    bad = [data.warning[int(w)] for w in BAD_STATE]
+    # MjData views taken once where the addresses are slices (basic indexing: views into the live
+    # arrays, which each step refreshes in place); index arrays gather a copy per step instead.
+    views = all(isinstance(a, slice) for a in (mq, md, dq, dd) if a is not None)
+    m_q, m_qd = (qpos[mq], qvel[md]) if views else (None, None)
+    d_q, d_qd = (qpos[dq], qvel[dd]) if views and elastic else (None, None)
+    tau_m, ee_pos, ee_rot = frc_act[md], site_xpos[sid], site_xmat[sid]  # copied into the log at once
+    bad, clean = bad_state_counters(data)
+    every_pose = body_rows.size == n
     inverse, step = mujoco.mj_inverse, mujoco.mj_step
+    kinematics, com_pos, rne = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_rne
     gravity = np.zeros(nominal.nv)
+    gravity_a = gravity[nda] if isinstance(nda, slice) else None  # a view, refreshed by each mj_rne
+    new_buf, link_q = np.empty(dof), cqpos[nqa] if isinstance(nqa, slice) else None
     command = np.zeros(dof)
     outer_ff, outer_ref = np.zeros(dof), np.zeros(dof)
     q_s = qd_s = None
@@ -142,6 +151,7 @@ def plant_loop(
         d_gear = plant.joint_damping if elastic and plant.joint_damping is not None else np.zeros(dof)
         k_ji, d_ji, gain = impedance.stiffness, impedance.damping, impedance.torque_gain
         tau_j = np.zeros(dof)
+        rest_gain = 1.0 - gain
     # The reference's share of the control law, vectorised ahead: per step only the measured part.
     acc_ref = None if online or not ct else qdd_ref + kp * q_ref + kd * qd_ref
     tmp = np.empty(dof)
@@ -149,20 +159,24 @@ def plant_loop(
     for k in range(n):
         lqpos[k] = qpos
         lqvel[k] = qvel
-        q_m, qd_m = qpos[mq], qvel[md]
+        if not views:
+            m_q, m_qd = qpos[mq], qvel[md]
+            if elastic:
+                d_q, d_qd = qpos[dq], qvel[dd]
+        q_m, qd_m = m_q, m_qd
         if link_side or online:
-            q_l, qd_l = (q_m + qpos[dq], qd_m + qvel[dd]) if elastic else (q_m, qd_m)
+            q_l, qd_l = (q_m + d_q, qd_m + d_qd) if elastic else (q_m, qd_m)
         if online and k > 0:
             q_ref[k], qd_ref[k], qdd_ref[k] = generator.step(h, (q_l if link_side else q_m).copy())
         update = k % hold == 0
         if update or pid:  # a drive's PID senses every physics step
             q_s, qd_s = (q_l, qd_l) if link_side else (q_m, qd_m)
             if noisy:
-                q_s = np.add(q_s, noise_q[k], out=qs_buf)
-                qd_s = np.add(qd_s, noise_qd[k], out=qds_buf)
+                q_s = np.add(q_s, noise_q[k], qs_buf)
+                qd_s = np.add(qd_s, noise_qd[k], qds_buf)
             if res > 0.0:
-                q_s = np.multiply(q_s, inv_res, out=qs_buf)
-                np.rint(q_s, out=q_s)
+                q_s = np.multiply(q_s, inv_res, qs_buf)
+                np.rint(q_s, q_s)
                 q_s *= res
         if pid:
             if update:
@@ -181,7 +195,8 @@ def plant_loop(
             ctrl[motors] = outer_ff + kd * (qd_m - qd_s)
             ctrl[pids] = outer_ref + (q_m - q_s)
         elif update:
-            cqpos[nqa] = q_s
+            if not (ji and elastic):  # an elastic impedance's gravity reads the link angles instead
+                cqpos[nqa] = q_s
             if ct:
                 cqvel[nda] = qd_s
                 if acc_ref is None:
@@ -197,15 +212,24 @@ def plant_loop(
                     robot, q_ref[k : k + 1], qd_ref[k : k + 1], qdd_ref[k : k + 1]
                 )[0]
                 if elastic:  # gravity at the link angles, the impedance on the motor's
-                    np.add(q_m, qpos[dq], out=cqpos[nqa])
-                mujoco.mj_kinematics(nominal, cdata)
-                mujoco.mj_comPos(nominal, cdata)
-                mujoco.mj_rne(nominal, cdata, 0, gravity)
-                new = share - k_ji * q_s - d_ji * qd_s + gravity[nda]
+                    if link_q is not None:
+                        np.add(q_m, d_q, link_q)
+                    else:
+                        cqpos[nqa] = q_m + d_q
+                kinematics(nominal, cdata)
+                com_pos(nominal, cdata)
+                rne(nominal, cdata, 0, gravity)
+                # share - K q_s - D qd_s + g, then B/B_theta (that) - (1 - B/B_theta)(K delta + D delta'):
+                # the same operations in the same order as the expression, into buffers.
+                new = np.multiply(k_ji, q_s, new_buf)
+                np.subtract(share, new, new)
+                np.subtract(new, np.multiply(d_ji, qd_s, tmp), new)
+                np.add(new, gravity_a if gravity_a is not None else gravity[nda], new)
                 if elastic:
-                    np.multiply(k_gear, qpos[dq], out=tau_j)
-                    tau_j += d_gear * qvel[dd]
-                    new = gain * new - (1.0 - gain) * tau_j  # tau_J = -(K delta + D delta')
+                    np.multiply(k_gear, d_q, tau_j)
+                    tau_j += np.multiply(d_gear, d_qd, tmp)
+                    new *= gain
+                    new -= np.multiply(rest_gain, tau_j, tmp)  # tau_J = -(K delta + D delta')
             elif pid_here:  # the plugin's law: kp e + ki int e - kd qd + ff, int e clipped to imax / ki
                 if ff is None:
                     cqpos[nqa], cqvel[nda], cqacc[nda] = q_ref[k], qd_ref[k], qdd_ref[k]
@@ -218,35 +242,38 @@ def plant_loop(
                 np.clip(integral, -i_max, i_max, out=integral)
                 new = outer_ff + kp * err + ki * integral - kd * qd_s  # integral: this error included
             else:  # pd_gravity: g(q) is the Newton-Euler bias at zero velocity
-                mujoco.mj_kinematics(nominal, cdata)
-                mujoco.mj_comPos(nominal, cdata)
-                mujoco.mj_rne(nominal, cdata, 0, gravity)
+                kinematics(nominal, cdata)
+                com_pos(nominal, cdata)
+                rne(nominal, cdata, 0, gravity)
                 new = kp * (q_ref[k] - q_s) + kd * (qd_ref[k] - qd_s) + gravity[nda]
             if rate is not None and k > 0:
                 np.subtract(new, command, out=delta)
                 np.minimum(delta, rate, out=delta)
                 np.maximum(delta, -rate, out=delta)
                 command += delta
-            else:
+                ctrl[motors] = command
+            elif rate is not None:
                 command[:] = new
-            ctrl[motors] = command
+                ctrl[motors] = command
+            else:  # no limit: the command is the law's, as it is
+                ctrl[motors] = new
         if k == 0:
             prime_actuators(model, data, ctrl)
         if friction is not None:
             friction(qd_m, applied_m)
-            if applied_copy:
+            if not views:
                 data.qfrc_applied[md] = applied_m
         if xfrc is not None:
             xfrc_applied[:] = xfrc[k]
         step(model, data)
-        if bad[0].number or bad[1].number or bad[2].number or bad[3].number:
+        if bad.tobytes() != clean:
             rows, div_k = k, k
             break
         lqacc[k] = qacc
-        ltau[k] = frc_act[md]
-        lee[k] = site_xpos[sid]
-        ee_mat[k] = site_xmat[sid]
-        if k == pose_at[j]:
+        ltau[k] = tau_m if views else frc_act[md]
+        lee[k] = ee_pos
+        ee_mat[k] = ee_rot
+        if every_pose or k == pose_at[j]:
             lbp[j] = xpos
             lbq[j] = xquat
             j += 1
