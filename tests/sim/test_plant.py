@@ -294,3 +294,22 @@ def test_pid_plugin_acts_on_the_sensed_state(sensing, ki):
     b = simulate(panda, ref, ctl, duration_s=1.0, plant=in_loop, seed=3)
     assert np.abs(a.q - a.q_ref).max() > 1e-4  # the run tracks with an error to compare
     np.testing.assert_allclose(a.q, b.q, rtol=0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("kind", ["servo", "joint_impedance", "computed_torque", "pd_gravity"])
+def test_a_diverging_step_on_the_realistic_plant_ends_the_log_before_it(kind):
+    """A one-step push too strong for MuJoCo in step k: every per-step plant loop (the servo's lean
+    drive loop, the general loop of the others) keeps rows 0 .. k-1, finite, and says why."""
+    from trajsim.sim import Push
+
+    panda = load_robot("panda")
+    plant = resolve_plant({"preset": "realistic"}, panda.spec.plant, dof=7, timestep_s=0.001, where="t",
+                          robot_where="")  # fmt: skip
+    ref = PiecewisePolynomial([0.0, 0.3], np.zeros((1, 1, 7)) + panda.home)
+    gains = {} if kind in ("servo", "joint_impedance") else {"kp": 400.0, "kd": 40.0}
+    k = 123
+    push = Push("link7", (0.0, 0.0, 1e300), start_s=k * 0.001, duration_s=0.001)
+    ctl = ControllerConfig(kind, **gains)
+    log = simulate(panda, ref, ctl, duration_s=0.3, plant=plant, disturbances=[push])
+    assert log.diverged and log.diverged_at == pytest.approx(k * 0.001) and "mjWARN_BAD" in log.divergence
+    assert log.steps == k and np.all(np.isfinite(log.q)) and np.all(np.isfinite(log.tau))
