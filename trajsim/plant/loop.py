@@ -31,7 +31,7 @@ from trajsim.plant.config import PlantConfig
 from trajsim.plant.friction import gaz_friction_fn
 from trajsim.plant.model import PlantIndex, link_and_motor_rows, prime_actuators, set_initial_state
 from trajsim.sim.controllers import ControllerConfig, motor_ids
-from trajsim.sim.dynamics import contiguous_index
+from trajsim.sim.dynamics import contiguous_index, gravity_after_inverse, has_rest_force
 from trajsim.sim.joint_impedance import ImpedancePlan
 from trajsim.sim.log import body_pose_arrays, close_loop_log, reference_rows
 from trajsim.sim.pid_rollout import bad_state_counters, divergence_text
@@ -135,6 +135,7 @@ def plant_loop(
     inverse, step = mujoco.mj_inverse, mujoco.mj_step
     kinematics, com_pos, rne = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_rne
     gravity = np.zeros(nominal.nv)
+    rest_by_rne = not has_rest_force(nominal)
     gravity_a = gravity[nda] if isinstance(nda, slice) else None  # a view, refreshed by each mj_rne
     new_buf, link_q = np.empty(dof), cqpos[nqa] if isinstance(nqa, slice) else None
     command = np.zeros(dof)
@@ -186,8 +187,11 @@ def plant_loop(
                     cqacc[nda] = qdd_ref[k]
                     inverse(nominal, cdata)
                     outer_ff = cfrc[nda] + kd * qd_ref[k]
-                    if stiffness is not None:
-                        g_ref = _at_rest(nominal, cdata, nqa, nda, q_ref[k])  # after outer_ff is taken
+                    if stiffness is not None:  # g(q_ref) on the kinematics mj_inverse left, where equal
+                        if rest_by_rne and cdata.nefc == 0:
+                            g_ref = gravity_after_inverse(nominal, cdata, nda, gravity)
+                        else:
+                            g_ref = _at_rest(nominal, cdata, nqa, nda, q_ref[k])  # after outer_ff is taken
                         setpoint[k] = motor_angle(q_ref[k], g_ref, stiffness)
                 else:
                     outer_ff = ff[k]

@@ -89,5 +89,20 @@ def inverse_and_gravity(
         else:
             rne(model, data, 0, bias)
             gk[:] = bias[contiguous_index(robot.dof_adr)]
-    rest_force = np.any(model.jnt_stiffness) or np.any(model.body_gravcomp) or np.any(model.tendon_stiffness)
-    return tau, g, not (constrained or rest_force)
+    return tau, g, not (constrained or has_rest_force(model))
+
+
+def has_rest_force(model: mujoco.MjModel) -> bool:
+    """Whether `model` applies a passive force to an arm at rest (a joint or tendon spring, gravity
+    compensation), which `mj_inverse(q, 0, 0)` subtracts from the bias g(q)."""
+    return bool(np.any(model.jnt_stiffness) or np.any(model.body_gravcomp) or np.any(model.tendon_stiffness))
+
+
+def gravity_after_inverse(model: mujoco.MjModel, data: mujoco.MjData, dof_adr, out: np.ndarray) -> np.ndarray:
+    """g(q) at the angles of the `mj_inverse` just run on `data`: the bias at zero velocity on its
+    kinematics (qvel set to 0, `mj_comVel`, `mj_rne` into `out`, nv long), the robot's dofs of it.
+    `mj_inverse(q, 0, 0)` bit for bit where `has_rest_force` is False and `data.nefc` is 0."""
+    data.qvel[dof_adr] = 0.0
+    mujoco.mj_comVel(model, data)
+    mujoco.mj_rne(model, data, 0, out)
+    return out[dof_adr].copy()
