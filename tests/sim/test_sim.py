@@ -469,6 +469,15 @@ def test_inverse_and_gravity_is_mujocos_inverse_dynamics_and_at_rest(name):
     assert at_rest is not frictionloss
     if at_rest:
         assert np.array_equal(g, rest)
+        from trajsim.sim.dynamics import gravity_after_inverse, has_rest_force
+
+        assert not has_rest_force(robot.model)
+        data = mujoco.MjData(robot.model)  # the online path's one row at a time
+        data.qpos[robot.qpos_adr], data.qvel[robot.dof_adr], data.qacc[robot.dof_adr] = q[7], qd[7], qdd[7]
+        mujoco.mj_inverse(robot.model, data)
+        assert data.nefc == 0
+        here = gravity_after_inverse(robot.model, data, robot.dof_adr, np.zeros(robot.model.nv))
+        assert np.array_equal(here, rest[7])
     beyond = q.copy()
     beyond[0, 0] = hi[0] + 0.1  # a joint limit crossed: a constraint at rest
     if np.isfinite(hi[0]) and robot.model.jnt_limited[robot.model.joint(robot.spec.joint_names[0]).id]:
