@@ -79,6 +79,9 @@ def drive_loop(
     ctrl_p = ctrl[variant.pids[0] : variant.pids[-1] + 1]
     contiguous = np.array_equal(variant.pids, variant.pids[0] + np.arange(dof))
     x, t = np.empty(dof), np.empty(dof)
+    # The resolution as arrays: a Python float operand costs numpy ~0.3 us more a call (its scalar
+    # conversion) than an array of it; the products are the same.
+    inv_res_a, res_a = np.full(dof, inv_res), np.full(dof, res)
     out_rows, div_k = n, None
     for k in range(n):
         lqpos[k] = qpos
@@ -86,9 +89,9 @@ def drive_loop(
         ctrl[:] = rows[k]
         if res > 0.0:  # the sensed angle's rounding: setpoint - (Q(x) - x), x = q + n
             np.add(motor_q if motor_q is not None else qpos[mq], noise_q[k], x)
-            np.multiply(x, inv_res, t)
+            np.multiply(x, inv_res_a, t)
             np.rint(t, t)
-            t *= res
+            t *= res_a
             t -= x
             if contiguous:
                 ctrl_p -= t

@@ -110,6 +110,9 @@ def plant_loop(
     res = plant.encoder_resolution
     inv_res = 1.0 / res if res > 0.0 else 0.0
     hold, rate = control_hold(plant, h)
+    # Scalars as arrays: a Python float operand costs numpy ~0.3 us more a call than an array of it.
+    inv_res_a, res_a = np.full(dof, inv_res), np.full(dof, res)
+    rate_hi, rate_lo = (None, None) if rate is None else (np.full(dof, rate), np.full(dof, -rate))
     friction = gaz_friction_fn(plant.identified) if plant.friction == "identified" else None
     link_side = plant.link_sensing and elastic and impedance is None  # an impedance senses both
     log = _log_rows(n, model, dof, body_rows.size)
@@ -145,6 +148,7 @@ def plant_loop(
     pid = kind == "pid_feedforward" and pids is not None
     pid_here = kind == "pid_feedforward" and pids is None
     integral, period = np.zeros(dof), hold * h  # the in-loop PID's (the plugin's own rule)
+    period_a = np.full(dof, period)
     imax = np.inf if controller.imax_nm is None else controller.imax_nm
     i_max = np.full(dof, imax) / np.maximum(ki, 1e-300)  # the plugin clips the integral at imax / ki
     if ji:  # the joint torque the sensors read: the gear's spring and damper
@@ -176,9 +180,9 @@ def plant_loop(
                 q_s = np.add(q_s, noise_q[k], qs_buf)
                 qd_s = np.add(qd_s, noise_qd[k], qds_buf)
             if res > 0.0:
-                q_s = np.multiply(q_s, inv_res, qs_buf)
+                q_s = np.multiply(q_s, inv_res_a, qs_buf)
                 np.rint(q_s, q_s)
-                q_s *= res
+                q_s *= res_a
         if pid:
             if update:
                 if ff is None:  # online: the reference's inverse dynamics now
@@ -206,9 +210,9 @@ def plant_loop(
                 if acc_ref is None:
                     cqacc[nda] = qdd_ref[k] + kp * (q_ref[k] - q_s) + kd * (qd_ref[k] - qd_s)
                 else:
-                    np.multiply(kp, q_s, out=tmp)
+                    np.multiply(kp, q_s, tmp)
                     tmp += kd * qd_s
-                    np.subtract(acc_ref[k], tmp, out=cqacc[nda])
+                    np.subtract(acc_ref[k], tmp, cqacc[nda])
                 inverse(nominal, cdata)
                 new = cfrc[nda]
             elif ji:  # u = B B_theta^-1 u_theta + (I - B B_theta^-1) tau_J
@@ -242,7 +246,7 @@ def plant_loop(
                 else:
                     outer_ff = ff[k]
                 err = q_ref[k] - q_s
-                integral += err * period
+                integral += err * period_a
                 np.clip(integral, -i_max, i_max, out=integral)
                 new = outer_ff + kp * err + ki * integral - kd * qd_s  # integral: this error included
             else:  # pd_gravity: g(q) is the Newton-Euler bias at zero velocity
@@ -251,9 +255,9 @@ def plant_loop(
                 rne(nominal, cdata, 0, gravity)
                 new = kp * (q_ref[k] - q_s) + kd * (qd_ref[k] - qd_s) + gravity[nda]
             if rate is not None and k > 0:
-                np.subtract(new, command, out=delta)
-                np.minimum(delta, rate, out=delta)
-                np.maximum(delta, -rate, out=delta)
+                np.subtract(new, command, delta)
+                np.minimum(delta, rate_hi, delta)
+                np.maximum(delta, rate_lo, delta)
                 command += delta
                 ctrl[motors] = command
             elif rate is not None:
