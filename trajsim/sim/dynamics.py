@@ -72,7 +72,7 @@ def inverse_and_gravity(
     if isinstance(qa, slice) and isinstance(da, slice):  # views: a row is written in one setitem each
         qpos, qvel, qacc, qfrc, qa, da = qpos[qa], qvel[da], qacc[da], qfrc[da], slice(None), slice(None)
     tau, g = np.empty_like(q), np.empty_like(q)
-    bias = np.zeros(model.nv)
+    bias, rest = np.zeros(model.nv), np.zeros(q.shape[1])
     inverse, com_vel, rne = mujoco.mj_inverse, mujoco.mj_comVel, mujoco.mj_rne
     constrained = False
     for qk, qdk, qddk, tk, gk in zip(q, qd, qdd, tau, g, strict=True):
@@ -82,7 +82,7 @@ def inverse_and_gravity(
         inverse(model, data)
         tk[:] = qfrc[da]
         constrained = constrained or data.nefc > 0
-        qvel[da] = 0.0
+        qvel[da] = rest  # an array: a scalar fill costs numpy more
         com_vel(model, data)
         if whole:
             rne(model, data, 0, gk)
