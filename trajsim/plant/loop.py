@@ -256,8 +256,8 @@ def plant_loop(
                 new = kp * (q_ref[k] - q_s) + kd * (qd_ref[k] - qd_s) + gravity[nda]
             if rate is not None and k > 0:
                 np.subtract(new, command, delta)
-                np.minimum(delta, rate_hi, delta)
-                np.maximum(delta, rate_lo, delta)
+                np.minimum(delta, rate_hi, out=delta)
+                np.maximum(delta, rate_lo, out=delta)
                 command += delta
                 ctrl[motors] = command
             elif rate is not None:
