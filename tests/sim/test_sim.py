@@ -482,3 +482,21 @@ def test_inverse_and_gravity_is_mujocos_inverse_dynamics_and_at_rest(name):
     beyond[0, 0] = hi[0] + 0.1  # a joint limit crossed: a constraint at rest
     if np.isfinite(hi[0]) and robot.model.jnt_limited[robot.model.joint(robot.spec.joint_names[0]).id]:
         assert not inverse_and_gravity(robot.model, robot, beyond, qd, qdd)[2]
+
+
+@pytest.mark.parametrize("cfg", [CT, PID], ids=lambda c: c.kind)
+def test_logged_body_poses_are_the_bodies_frames_at_the_logged_angles(cfg):
+    """Each row's body poses are MuJoCo's own forward kinematics (xpos, xquat: the body frames,
+    not their centres of mass) at that row's joint angles, on the per-step loop (computed_torque)
+    and on the rollout path (pid_feedforward's sensors) alike. The Panda's links have their
+    centres of mass off their frames (body 3 by about 2 cm), so the two cannot be confused."""
+    panda = load_robot("panda")
+    h = panda.home
+    move = PiecewisePolynomial([0.0, 0.3], np.stack([np.zeros((1, 7)), np.full((1, 7), 0.5 / 0.3), h[None]]))
+    log = simulate(panda, move, cfg, duration_s=0.3)
+    data = mujoco.MjData(panda.model)
+    for k in (0, log.steps // 2, log.steps - 1):
+        data.qpos[:] = log.q[k]
+        mujoco.mj_kinematics(panda.model, data)
+        np.testing.assert_allclose(log.body_pos[k], data.xpos, atol=1e-9)
+        np.testing.assert_allclose(np.abs(np.sum(log.body_quat[k] * data.xquat, axis=1)), 1.0, atol=1e-9)

@@ -87,7 +87,9 @@ def _variant(
     pid_names = add_pid_actuators(spec, joint_names, config)
     if plant is not None:  # the PID's setpoint comes down the same delayed line as the feed-forward
         delay_actuators(spec, joint_names, plant, timestep_s)
-    jt, st, bd = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_SITE, mujoco.mjtObj.mjOBJ_BODY
+    # mjOBJ_XBODY: a body's own frame (xpos, xquat), what the per-step loops log; mjOBJ_BODY would
+    # give its centre-of-mass frame (xipos, ximat).
+    jt, st, bd = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_SITE, mujoco.mjtObj.mjOBJ_XBODY
     for j in joint_names:
         _add_sensor(spec, f"tau_{j}", mujoco.mjtSensor.mjSENS_JOINTACTFRC, jt, j)
     _add_sensor(spec, "ee_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS, st, ee_site)
