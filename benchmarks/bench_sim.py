@@ -12,6 +12,9 @@ torque-rate limit: per-step Python) against a bare `mj_step` + `mj_inverse` loop
 plant (target >= 0.5). `plant_servo` and `plant_joint_impedance`, the robot's own controllers
 on the whole realistic preset (per-step Python: Gaz friction, noise), against a bare Python
 `mj_step` loop of the model each runs (target >= 0.5).
+
+`simulate` keeps the body poses at the recording's rate (`POSE_RATE_HZ`), as `trajsim run` does;
+everything else it logs (angles, speeds, torques, the end effector) at every step.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from trajsim.plant.model import plant_index, set_initial_state
 from trajsim.plant.run import _plant_model
 from trajsim.robot_spec import ROBOTS_DIR
 from trajsim.sim import ControllerConfig, load_robot, simulate
+from trajsim.sim.log import POSE_RATE_HZ
 from trajsim.sim.pid_rollout import pid_variant
 from trajsim.sim.servo import servo_as_pid
 from trajsim.trajectory import PiecewisePolynomial
@@ -40,6 +44,11 @@ def _quintic(q0: np.ndarray, q1: np.ndarray, T: float) -> PiecewisePolynomial:
     c = np.zeros((6, 1, q0.size))
     c[0, 0], c[1, 0], c[2, 0], c[5, 0] = 6 * h / T**5, -15 * h / T**4, 10 * h / T**3, q0
     return PiecewisePolynomial([0.0, T], c)
+
+
+def _run(robot, ref, controller, plant=None):
+    """`simulate` as `trajsim run` calls it: the body poses at the recording's rate."""
+    return simulate(robot, ref, controller, duration_s=DURATION_S, plant=plant, pose_rate_hz=POSE_RATE_HZ)
 
 
 def _best(fn) -> float:
@@ -169,12 +178,12 @@ def main() -> dict:
     pid = ControllerConfig("pid_feedforward", kp=400.0, kd=40.0, ki=20.0)
     variant = pid_variant(robot, pid, h)  # compiled once, as every later run of the robot reuses it
     kd = pid.gains(robot.dof)[1]
-    t_sim = _best(lambda: simulate(robot, ref, pid, duration_s=DURATION_S))
+    t_sim = _best(lambda: _run(robot, ref, pid))
     t_bare = _best(lambda: _bare_pid(robot, variant, sample, kd))
     out["pid_feedforward"] = _row(n, t_sim, t_bare)
 
     ct = ControllerConfig("computed_torque", kp=400.0, kd=40.0)
-    t_sim = _best(lambda: simulate(robot, ref, ct, duration_s=DURATION_S))
+    t_sim = _best(lambda: _run(robot, ref, ct))
     t_bare = _best(lambda: _bare_ct(robot, sample, 400.0, 40.0))
     out["computed_torque"] = _row(n, t_sim, t_bare)
 
@@ -184,13 +193,13 @@ def main() -> dict:
     native_plant = type(native_plant)(**{**native_plant.__dict__, "torque_rate_limit": None})
     assert not native_plant.per_step, native_plant
     pvariant = pid_variant(robot, pid, h, native_plant)
-    t_sim = _best(lambda: simulate(robot, ref, pid, duration_s=DURATION_S, plant=native_plant))
+    t_sim = _best(lambda: _run(robot, ref, pid, plant=native_plant))
     t_bare = _best(lambda: _bare_plant_pid(robot, pvariant, native_plant, sample, kd))
     out["plant_pid_feedforward"] = _row(n, t_sim, t_bare)
 
     full = _plant(robot, {"preset": "realistic"}, h)
     pmodel = _plant_model(robot, full, h)
-    t_sim = _best(lambda: simulate(robot, ref, ct, duration_s=DURATION_S, plant=full))
+    t_sim = _best(lambda: _run(robot, ref, ct, plant=full))
     t_bare = _best(lambda: _bare_plant_ct(robot, pmodel, full, sample, 400.0, 40.0))
     out["plant_computed_torque"] = _row(n, t_sim, t_bare)
 
@@ -201,7 +210,7 @@ def main() -> dict:
     drives = (("plant_servo", "servo", servo_model), ("plant_joint_impedance", "joint_impedance", pmodel))
     for name, kind, model in drives:
         ctl = ControllerConfig(kind)
-        t_sim = _best(lambda ctl=ctl: simulate(robot, ref, ctl, duration_s=DURATION_S, plant=full))
+        t_sim = _best(lambda ctl=ctl: _run(robot, ref, ctl, plant=full))
         t_bare = _best(lambda model=model: _bare_step(model, full, robot, n))
         out[name] = _row(n, t_sim, t_bare)
 
