@@ -61,4 +61,4 @@ lock:
 	@echo "wrote $(LOCK): review 'git diff $(LOCK)', then run make test"
 
 clean:
-	rm -rf $(VENV) .lock-venv .pytest_cache .ruff_cache .hypothesis *.egg-info quickstart.rrd quickstart.json bench-out
+	rm -rf $(VENV) .lock-venv .pytest_cache .ruff_cache .hypothesis *.egg-info quickstart.rrd quickstart.json bench-out bench-new sweep-out

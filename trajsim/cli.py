@@ -492,6 +492,9 @@ def _show_robot(spec) -> str:
     for key, value in plant.items():
         lines.append(f"  {key} = {value}")
         lines.append(f"    source: {spec.plant.get('sources', {}).get(key, '-')}")
+    if "sensors" not in plant:  # what the controllers may read: joint_impedance needs more
+        lines.append("  sensors: motor encoders only (none declared; `joint_impedance` needs "
+                     "link_position and joint_torque)")  # fmt: skip
     return "\n".join(lines)
 
 
@@ -558,8 +561,9 @@ def _modes_inputs(args: argparse.Namespace):
     from trajsim.sim.robot import load_robot
 
     where = "trajsim modes"
-    if not (math.isfinite(args.timestep) and args.timestep > 0):
-        raise ScenarioError(where, "--timestep", f"must be positive and finite, got {args.timestep}")
+    if not (math.isfinite(args.timestep) and 0 < args.timestep <= 0.05):  # a scenario's [sim] timestep rule
+        why = f"must be in (0, 0.05] s, as a scenario's, got {args.timestep}"
+        raise ScenarioError(where, "--timestep", why)
     try:
         robot = load_robot(args.robot)
     except ValueError as exc:

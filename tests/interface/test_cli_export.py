@@ -169,10 +169,13 @@ def test_show_robot_lists_limits_interfaces_and_plant_with_sources(capsys) -> No
     out = capsys.readouterr().out
     for text in ("velocity     [2.175", "fer: franka_joint_position at 1000 Hz", "fr3_si59:",
                  "dq_offset [0.6599", "libfranka 0.9.2", "control-parameters-joint-fr3.csv",
-                 "joint_stiffness = ", "Gaz"):  # fmt: skip
+                 "joint_stiffness = ", "Gaz",
+                 "sensors = ['motor_position', 'link_position', 'joint_torque']"):  # fmt: skip
         assert text in out, text
+    assert "motor encoders only" not in out
     assert main(["show", "robot", "ur5e"]) == 0
-    assert "servoj lookahead_time 0.1 s, gain 300" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "servoj lookahead_time 0.1 s, gain 300" in out and "sensors: motor encoders only" in out
 
 
 @pytest.mark.parametrize(

@@ -511,3 +511,11 @@ def test_a_run_just_over_the_step_cap_says_by_how_much(tmp_path: Path) -> None:
     said = (f"trajsim: error: {path}: task.times: 2000.5 s at a 0.001 s timestep is 2,000,500 simulation "
             "steps; at most 2,000,000 are allowed")
     assert answer(["validate", str(path)]) == (2, [said])
+
+
+@pytest.mark.parametrize("seed", ["-1", "1.5"])
+def test_a_seed_that_is_not_a_whole_number_from_0_is_refused_as_written(tmp_path: Path, seed: str) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(VALID.replace("seed = 1", f"seed = {seed}"))
+    said = f"trajsim: error: {path}: seed: must be a whole number >= 0, got {seed}"
+    assert answer(["validate", str(path)]) == (2, [said])

@@ -301,6 +301,7 @@ def test_two_link_ringing_is_the_simulated_linear_structure(planar2, damped):
         (["panda", "--kp", "1,2"], "--kp"),
         (["planar2", "--controller", "joint_impedance"], "--kp"),  # its default stiffness is a Panda's
         (["panda", "--timestep", "0.0003"], "--timestep"),  # the 1 ms delay is not a multiple
+        (["panda", "--plant", "ideal", "--timestep", "0.06"], "--timestep"),  # a scenario takes <= 0.05 s
     ],
 )
 def test_bad_modes_input_is_one_line_naming_the_flag(capsys, argv, flag):

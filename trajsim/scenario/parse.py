@@ -227,9 +227,9 @@ def parse_scenario(data: Mapping[str, Any], path: Path, text: str = "") -> Scena
     )
     name = top.label("name", path.stem)
     description = top.str("description", "")
-    seed = top.number("seed", 0.0, nonnegative=True)
-    if seed != int(seed):
-        raise top.err("seed", f"must be a whole number, got {seed}")
+    seed = top.number("seed", 0.0)
+    if seed != int(seed) or seed < 0:
+        raise top.err("seed", f"must be a whole number >= 0, got {top.table['seed']!r}")
 
     robot = _robot(top.table_of("robot"))
     sim = _sim(top.table_of("sim"))
