@@ -107,6 +107,36 @@ def test_validate_strict_passes_what_plan_writes(tmp_path: Path, capsys) -> None
     assert main(["validate", "--strict", str(ok)]) == 0
 
 
+def test_a_planner_with_limits_interface_plans_as_the_interface_checks(tmp_path: Path, capsys) -> None:
+    """On the FR3 profile a time-optimal double-S planned on the robot's (FER) limits uses joint 1's
+    7500 rad/s^3 and is refused at the FR3's 5000; with `limits = "interface"` it plans on the
+    profile's limits (the FR3's where it checks a quantity), touches 5000 and passes `--strict`."""
+    from trajsim.pipeline.validate import validate
+    from trajsim.scenario import load_scenario
+
+    fr3 = PANDA.interfaces["fr3"]
+    both = '[[planners]]\nkind = "double_s"\nname = "on_robot"\nlimits = "robot"\n' \
+           '[[planners]]\nkind = "double_s"\nname = "on_interface"\nlimits = "interface"\n'  # fmt: skip
+    path = scenario(tmp_path, 'interface = "fr3"', both)
+    out = tmp_path / "o.csv"
+    assert main(["plan", str(path), "--planner", "on_robot", "--out", str(out)]) == 1
+    assert "refused: on_robot: joint1 jerk 7500 rad/s^3 beyond the limit 5000" in one_line(capsys)
+    assert main(["plan", str(path), "--planner", "on_interface", "--out", str(out)]) == 0
+    capsys.readouterr()
+    planned = validate(load_scenario(path), only=["on_interface"])["on_interface"]
+    np.testing.assert_array_equal(planned.limits.jerk, fr3.jerk)
+    np.testing.assert_array_equal(planned.limits.velocity, np.where(np.isfinite(fr3.velocity), fr3.velocity,
+                                                                    PANDA.limits.velocity))  # fmt: skip
+    jerk = planned.reference.sample(sample_times(planned.reference.duration, 10_000.0)).qddd
+    assert np.all(np.abs(jerk) <= fr3.jerk * (1 + 1e-9)) and np.max(np.abs(jerk) / fr3.jerk) > 0.999
+    nothing = tmp_path / "p2.toml"
+    nothing.write_text('[robot]\nmodel = "planar2"\n[task]\nwaypoints = [[0.0, 0.0], [0.3, 0.2]]\n'
+                       '[[planners]]\nkind = "double_s"\nlimits = "interface"\n')  # fmt: skip
+    assert main(["validate", str(nothing)]) == 2
+    said = 'planners[0].limits: `limits = "interface"` needs a robot with interface profiles; it has none'
+    assert said in one_line(capsys)
+
+
 def reference():
     traj = quintic(JointTask(np.array([HOME, GOAL]), np.array([0.0, 1.0])), PANDA.limits)
     return traj

@@ -9,9 +9,13 @@ Each number carries its source, as the robot's `[limits]` do (trajsim/robots/REA
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from trajsim.limits import JointLimits
 
 RULES = ("franka_joint_position", "franka_torque", "ur_servoj")
 """What the controller checks: Franka's FCI joint position motion generator (position,
@@ -118,6 +122,18 @@ class InterfaceProfile:
     @property
     def dt(self) -> float:
         return 1.0 / self.rate_hz
+
+    def limits_over(self, robot: JointLimits) -> JointLimits:
+        """The robot as commanded through this interface: the profile's limit where it checks a
+        quantity, the robot's own where it does not (`inf`: the UR5e's controller checks no
+        acceleration, the robot's chosen limit still applies); torque the robot's. What `plan`
+        checks a reference against and what a planner's `limits = "interface"` plans against."""
+
+        def pick(own: np.ndarray, theirs: np.ndarray) -> np.ndarray:
+            return np.where(np.isfinite(theirs), theirs, own)
+
+        names = ("position_lower", "position_upper", "velocity", "acceleration", "jerk")
+        return replace(robot, **{k: pick(getattr(robot, k), getattr(self, k)) for k in names})
 
 
 class ProfileError(ValueError):

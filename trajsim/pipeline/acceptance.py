@@ -145,14 +145,8 @@ def reference_limit_breach(reference: Trajectory | RollsOut, rate_hz: float, spe
     an FR3 profile on the Panda model), the robot's own `[limits]` where it does not (`inf`:
     the UR5e's controller checks no acceleration, its chosen limit still applies)."""
     s = sample_reference(reference, rate_hz)
-    lim = spec.limits
-
-    def pick(own: np.ndarray, theirs: np.ndarray | None) -> np.ndarray:
-        return own if theirs is None else np.where(np.isfinite(theirs), theirs, own)
-
-    p = profile
-    lower = pick(lim.position_lower, None if p is None else p.position_lower)
-    upper = pick(lim.position_upper, None if p is None else p.position_upper)
-    magnitudes = {k: pick(getattr(lim, k), None if p is None else getattr(p, k))
-                  for k in ("velocity", "acceleration", "jerk")}  # fmt: skip
-    return check_reference_limits(s.t, (s.q, s.qd, s.qdd, s.qddd), lower, upper, magnitudes, spec.joint_names)
+    lim = spec.limits if profile is None else profile.limits_over(spec.limits)
+    magnitudes = {k: getattr(lim, k) for k in ("velocity", "acceleration", "jerk")}
+    derivatives = (s.q, s.qd, s.qdd, s.qddd)
+    return check_reference_limits(s.t, derivatives, lim.position_lower, lim.position_upper, magnitudes,
+                                  spec.joint_names)  # fmt: skip

@@ -18,6 +18,7 @@ import numpy as np
 
 from trajsim.errors import PlannerError, ScenarioError
 from trajsim.ik.config import IKConfig
+from trajsim.interface.profile import InterfaceProfile
 from trajsim.limits import JointLimits
 from trajsim.planners import registry
 from trajsim.planners.registry import PlannerSpec
@@ -66,10 +67,17 @@ class Planned:
         return isinstance(self.reference, OnlineGenerator) and not isinstance(self.reference, Trajectory)
 
 
-def resolve_limits(robot_limits: JointLimits, config: PlannerConfig) -> JointLimits:
-    """The planner's limits: the robot's, with the scenario's overrides applied."""
+def resolve_limits(
+    robot_limits: JointLimits, config: PlannerConfig, interface: InterfaceProfile | None = None
+) -> JointLimits:
+    """The planner's limits: the robot's, with the scenario's overrides applied, or with
+    `limits = "interface"` the robot as its interface commands it (`InterfaceProfile.limits_over`)."""
     if isinstance(config.limits, dict):
         return robot_limits.with_overrides(config.limits)
+    if config.limits == "interface":
+        if interface is None:
+            raise ValueError('`limits = "interface"` needs a robot with interface profiles; it has none')
+        return interface.limits_over(robot_limits)
     return robot_limits
 
 
@@ -150,6 +158,7 @@ def plan_one(
     site: str | None = None,
     dynamics: Any = None,
     modes: ModesFn | None = None,
+    interface: InterfaceProfile | None = None,
 ) -> Planned:
     """Plan one scenario planner; bad arguments become a `ScenarioError` naming its entry.
 
@@ -158,7 +167,10 @@ def plan_one(
     `modes` gives the arm's mode frequencies at a pose, for a `shaper` tuned to "modeN".
     """
     spec = registry.get(config.kind)
-    limits = resolve_limits(robot_limits, config)
+    try:
+        limits = resolve_limits(robot_limits, config, interface)
+    except ValueError as exc:
+        raise ScenarioError(str(scenario.path), f"{config.field}.limits", str(exc)) from None
     options = config.factory_options  # checked by the parser (`registry.check_options`)
     where = f"{config.field} ({config.name})"
     if "torque" in config.retime and not np.any(np.isfinite(limits.torque)):
@@ -243,8 +255,10 @@ def plan_all(
     site: str | None = None,
     dynamics: Any = None,
     modes: ModesFn | None = None,
+    interface: InterfaceProfile | None = None,
 ) -> dict[str, Planned]:
-    """Plan the scenario's planners (or those named in `only`), demonstrations first."""
+    """Plan the scenario's planners (or those named in `only`), demonstrations first; `interface`
+    is the scenario's interface profile, for planners with `limits = "interface"`."""
     configs = {p.name: p for p in scenario.planners}
     if only:
         unknown = [name for name in only if name not in configs]
@@ -272,7 +286,7 @@ def plan_all(
                 )
             demo = sample_reference(visit(source, (*chain, label)).reference, DEMO_RATE_HZ)
         planned[label] = plan_one(scenario, config, robot_limits, demo=demo, site=site, dynamics=dynamics,
-                                  modes=modes)
+                                  modes=modes, interface=interface)
         return planned[label]
 
     for label in wanted:

@@ -54,8 +54,9 @@ def validate(
 
         spec, limits, site, dynamics = robot.spec, robot.limits, robot.ee_site, inverse_dynamics_fn(robot)
         modes = modes_at(robot, scenario_plant(scenario, spec), scenario.controller)
-    scenario_interface(scenario, spec)  # an unknown interface or a bad command path: before planning
-    planned = plan_all(scenario, limits, only=only, site=site, dynamics=dynamics, modes=modes)
+    interface = scenario_interface(scenario, spec)  # an unknown one or a bad command path: before planning
+    planned = plan_all(scenario, limits, only=only, site=site, dynamics=dynamics, modes=modes,
+                       interface=interface)  # fmt: skip
     plant = scenario_plant(scenario, spec)
     check_control_delay(scenario, plant, planned)
     if sweep:

@@ -456,10 +456,11 @@ def _planner_limits(r: TableReader) -> str | dict[str, Any] | None:
     if not r.has("limits"):
         return None
     value = r.table["limits"]
-    if value == "robot":
-        return "robot"
+    if value in ("robot", "interface"):
+        return value
     if not isinstance(value, Mapping):
-        raise r.err("limits", f'must be "robot" or a table of {", ".join(LIMIT_KEYS)}, got {value!r}')
+        why = f'must be "robot", "interface" or a table of {", ".join(LIMIT_KEYS)}, got {value!r}'
+        raise r.err("limits", why)
     sub = r.table_of("limits")
     sub.only(LIMIT_KEYS)
     out: dict[str, Any] = {}
