@@ -81,3 +81,21 @@ def test_a_residual_that_turns_nan_ends_the_fit_at_the_last_finite_point() -> No
     with np.errstate(invalid="ignore"):
         u = _levenberg_marquardt(residual, np.array([2.0 - 1e-9]), 50)
     assert u[0] == 2.0 - 1e-9
+
+
+def test_a_parameter_the_residual_ignores_leaves_the_step_finite_and_quiet() -> None:
+    """A zero singular value (a parameter the residual does not depend on: the ringing fit's slow
+    rate when the slow part vanishes) gives no step along it and no 0/0 in the LM parameter's
+    search: the step has the trust region's length, |p| = 6 / (4 + lambda) = 0.5 at lambda = 8."""
+    import warnings
+
+    from trajsim.metrics.vibration import _trust_region_step
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        step, lam = _trust_region_step(np.array([2.0, 0.0]), np.array([3.0, 0.0]), np.eye(2), 0.5)
+        u = _levenberg_marquardt(lambda u: np.array([u[0] - 1.0, 2 * (u[0] - 1.0), 0.0 * u[1]]),
+                                 np.array([50.0, 3.0]), 30)  # fmt: skip
+    np.testing.assert_allclose(step, [-0.5, 0.0])
+    np.testing.assert_allclose(lam, 8.0)
+    np.testing.assert_allclose(u, [1.0, 3.0], atol=1e-9)

@@ -265,7 +265,8 @@ def _trust_region_step(
         if abs(norm - radius) <= 0.1 * radius:
             break
         lo, hi = (lam, hi) if norm > radius else (lo, lam)
-        slope = -float(np.sum(sr * sr / (s * s + lam) ** 3)) / norm  # d|p| / d lambda
+        live = s > 0.0  # a zero singular value adds nothing to the step (sr = 0), nor to its slope
+        slope = -float(np.sum(sr[live] ** 2 / (s[live] ** 2 + lam) ** 3)) / norm  # d|p| / d lambda
         lam += (1.0 / norm - 1.0 / radius) * norm * norm / slope
         if not lo < lam < hi:
             lam = max(0.5 * (lo + hi), 1e-3 * hi)
