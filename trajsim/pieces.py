@@ -13,6 +13,8 @@ come from the eigenvalues of companion matrices, batched (`numpy.linalg.eigvals`
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 
@@ -24,14 +26,19 @@ class Pieces:
         x: breakpoints (m + 1,), strictly increasing.
     """
 
-    __slots__ = ("c", "x")
+    __slots__ = ("c", "compiled", "x")
 
-    def __init__(self, c: np.ndarray, x: np.ndarray) -> None:
-        self.c, self.x = c, x
+    def __init__(self, c: np.ndarray, x: np.ndarray, compiled: Any = None) -> None:
+        """`compiled`: the scipy `PPoly` (extrapolate=False) of the same c and x, for pieces a
+        planner built with scipy (a spline), which has paid its import: sampling is then scipy's
+        compiled loop, 2-3x faster on long splines than the numpy terms below."""
+        self.c, self.x, self.compiled = c, x, compiled
 
     def __call__(self, t: np.ndarray, nu: int = 0) -> np.ndarray:
         """The `nu`-th derivative at times `t` (T,) -> (T, dof); NaN outside [x[0], x[-1]]
         (scipy's extrapolate=False), each end belonging to its piece."""
+        if self.compiled is not None:
+            return self.compiled(t, nu)
         t = np.asarray(t, dtype=float)
         flat = t.ravel()
         x, c = self.x, self.c
@@ -47,6 +54,39 @@ class Pieces:
                 z = z * s
         res[(flat < x[0]) | (flat > x[-1])] = np.nan
         return res.reshape(*t.shape, c.shape[2])
+
+    def derivatives(self, t: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
+        """`[self(t, nu) for nu in orders]`, to the bit, with the piece lookup, the coefficient
+        gather and the powers of t - x[i] done once for all of them (sampling q, qd, qdd and
+        qddd one by one repeated each four times; scipy does this in compiled code)."""
+        if self.compiled is not None:
+            return [self.compiled(t, nu) for nu in orders]
+        t = np.asarray(t, dtype=float)
+        flat = t.ravel()
+        x, c = self.x, self.c
+        i = np.clip(np.searchsorted(x, flat, side="right") - 1, 0, x.size - 2)
+        s = flat - x[i]
+        k = c.shape[0]
+        ci = [c[j, i] for j in range(k)]  # each (T, dof) gathered once, contiguous (c[:, i] is not)
+        z = [np.ones(flat.size)]
+        for _ in range(k - 1 - min(orders, default=0)):
+            z.append(z[-1] * s)
+        outside = (flat < x[0]) | (flat > x[-1])
+        out, term = [], np.empty((flat.size, c.shape[2]))
+        for nu in orders:
+            res = np.zeros((flat.size, c.shape[2]))
+            for kp in range(nu, k):  # `__call__`'s terms in its order; x * 1 is x, so skipped
+                prefactor = float(np.prod(np.arange(kp, kp - nu, -1))) if nu else 1.0
+                if kp == nu:
+                    np.copyto(term, ci[k - kp - 1])
+                else:
+                    np.multiply(ci[k - kp - 1], z[kp - nu][:, None], out=term)
+                if prefactor != 1.0:
+                    term *= prefactor
+                res += term
+            res[outside] = np.nan
+            out.append(res.reshape(*t.shape, c.shape[2]))
+        return out
 
     def derivative(self) -> Pieces:
         """The first derivative, as scipy's `PPoly.derivative()` builds it."""

@@ -181,8 +181,13 @@ class PiecewisePolynomial:
 
     @classmethod
     def from_ppoly(cls, pp: PPoly) -> PiecewisePolynomial:
-        """Wrap a scipy PPoly (e.g. a CubicSpline) whose values are (dof,) vectors."""
-        return cls(pp.x, pp.c)
+        """Wrap a scipy PPoly (e.g. a CubicSpline) whose values are (dof,) vectors; it samples with
+        scipy's compiled evaluation (`Pieces.compiled`), as its maker imported scipy already."""
+        self = cls(pp.x, pp.c)
+        c, x = self._pp.c, self._pp.x
+        self._pp = Pieces(c, x, type(pp).construct_fast(c, x, extrapolate=False))
+        self._derivs = [self._pp]
+        return self
 
     @property
     def ppoly(self) -> Pieces:
@@ -229,11 +234,11 @@ class PiecewisePolynomial:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         pp = self._pp
         if t.size and t.min() >= self._t0 and t.max() <= self._t1:  # the common case: no masking
-            return Sample(t, pp(t), pp(t, 1), pp(t, 2), pp(t, 3))
+            return Sample(t, *pp.derivatives(t, (0, 1, 2, 3)))
         tc = np.clip(t, self._t0, self._t1)
         inside = ((t >= self._t0) & (t <= self._t1))[:, None]
-        d = [np.where(inside, pp(tc, k), 0.0) for k in (1, 2, 3)]
-        return Sample(t, pp(tc), d[0], d[1], d[2])
+        q, *d = pp.derivatives(tc, (0, 1, 2, 3))
+        return Sample(t, q, *(np.where(inside, v, 0.0) for v in d))
 
     def derivatives(self, t: ArrayLike, orders: tuple[int, ...]) -> list[np.ndarray]:
         """The derivatives `orders` (0 = position ... 3 = jerk) alone at times `t`, each exactly as
@@ -241,10 +246,11 @@ class PiecewisePolynomial:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         pp = self._pp
         if t.size and t.min() >= self._t0 and t.max() <= self._t1:
-            return [pp(t, k) if k else pp(t) for k in orders]
+            return pp.derivatives(t, orders)
         tc = np.clip(t, self._t0, self._t1)
         inside = ((t >= self._t0) & (t <= self._t1))[:, None]
-        return [np.where(inside, pp(tc, k), 0.0) if k else pp(tc) for k in orders]
+        values = pp.derivatives(tc, orders)
+        return [np.where(inside, v, 0.0) if k else v for k, v in zip(orders, values, strict=True)]
 
     def __call__(self, t: ArrayLike) -> np.ndarray:
         """Position only at times `t` (clamped to the domain)."""
