@@ -33,6 +33,37 @@ def test_values_and_derivatives_are_ppolys(seed, k, m, dof, lead_zero) -> None:
     np.testing.assert_array_equal(ours.derivative().c, theirs.derivative().c)
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 8), st.integers(1, 6), st.integers(1, 4), st.booleans(),
+       st.sets(st.integers(0, 3), min_size=1))  # fmt: skip
+def test_derivatives_at_once_are_each_derivative_to_the_bit(seed, k, m, dof, lead_zero, orders) -> None:
+    """`derivatives` shares the lookup and powers of t - x[i] between orders: the same floats as
+    one call per order, NaN outside included, in any order asked."""
+    x, c = _case(seed, k, m, dof, lead_zero)
+    ours = Pieces(c, x)
+    t = np.concatenate([np.linspace(-0.5, x[-1] + 0.5, 201), x])
+    asked = tuple(sorted(orders, reverse=seed % 2 == 1))
+    for nu, got in zip(asked, ours.derivatives(t, asked), strict=True):
+        np.testing.assert_array_equal(got, ours(t, nu))
+
+
+def test_a_spline_made_by_scipy_samples_with_scipy_as_the_numpy_pieces_do() -> None:
+    """`from_ppoly` keeps scipy's compiled evaluation; its samples are the numpy pieces' to rounding
+    (the same terms in the same order), inside the domain and held at rest outside it."""
+    from scipy.interpolate import CubicSpline
+
+    rng = np.random.default_rng(1)
+    x = np.cumsum(rng.uniform(0.05, 0.3, 40))
+    spline = PiecewisePolynomial.from_ppoly(CubicSpline(x, rng.normal(size=(40, 3)), bc_type="clamped"))
+    plain = PiecewisePolynomial(spline.breakpoints, spline.coefficients)
+    assert spline.ppoly.compiled is not None and plain.ppoly.compiled is None
+    t = np.linspace(x[0] - 1.0, x[-1] + 1.0, 3001)
+    ours, theirs = spline.sample(t), plain.sample(t)
+    for name in ("q", "qd", "qdd", "qddd"):
+        b = getattr(theirs, name)
+        np.testing.assert_allclose(getattr(ours, name), b, rtol=1e-14, atol=1e-12 * np.abs(b).max())
+
+
 @settings(max_examples=80, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(3, 8), st.integers(1, 6), st.integers(1, 3), st.integers(0, 2))
 def test_range_is_ppolys_from_its_derivative_roots(seed, k, m, dof, order) -> None:
