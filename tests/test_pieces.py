@@ -47,6 +47,17 @@ def test_derivatives_at_once_are_each_derivative_to_the_bit(seed, k, m, dof, lea
         np.testing.assert_array_equal(got, ours(t, nu))
 
 
+def test_derivatives_across_chunks_are_each_derivative_to_the_bit(monkeypatch) -> None:
+    """Chunked (here 64 samples at a time, the last chunk short): the same floats as whole calls."""
+    from trajsim import pieces
+
+    monkeypatch.setattr(pieces, "CHUNK", 64)
+    x, c = _case(7, 6, 5, 3, lead_zero=False)
+    t = np.linspace(-0.5, x[-1] + 0.5, 1001)
+    for nu, got in zip((0, 1, 2, 3), Pieces(c, x).derivatives(t, (0, 1, 2, 3)), strict=True):
+        np.testing.assert_array_equal(got, Pieces(c, x)(t, nu))
+
+
 def test_a_spline_made_by_scipy_samples_with_scipy_as_the_numpy_pieces_do() -> None:
     """`from_ppoly` keeps scipy's compiled evaluation; its samples are the numpy pieces' to rounding
     (the same terms in the same order), inside the domain and held at rest outside it."""

@@ -17,6 +17,10 @@ from typing import Any
 
 import numpy as np
 
+CHUNK = 8192
+"""Samples `Pieces.derivatives` evaluates at once: its temporaries (k gathered coefficient
+arrays) stay within a few MB whatever the run's length, and in cache."""
+
 
 class Pieces:
     """A piecewise polynomial (dof values per time), evaluated by `pieces(t, nu)`.
@@ -58,11 +62,21 @@ class Pieces:
     def derivatives(self, t: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
         """`[self(t, nu) for nu in orders]`, to the bit, with the piece lookup, the coefficient
         gather and the powers of t - x[i] done once for all of them (sampling q, qd, qdd and
-        qddd one by one repeated each four times; scipy does this in compiled code)."""
+        qddd one by one repeated each four times; scipy does this in compiled code), `CHUNK`
+        samples at a time so that the gathered coefficients stay a few MB on a long run."""
         if self.compiled is not None:
             return [self.compiled(t, nu) for nu in orders]
         t = np.asarray(t, dtype=float)
         flat = t.ravel()
+        out = [np.empty((flat.size, self.c.shape[2])) for _ in orders]
+        for start in range(0, flat.size, CHUNK):
+            part = slice(start, start + CHUNK)
+            for o, values in zip(out, self._derivatives(flat[part], orders), strict=True):
+                o[part] = values
+        return [o.reshape(*t.shape, self.c.shape[2]) for o in out]
+
+    def _derivatives(self, flat: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
+        """`derivatives` of one chunk of times (T,)."""
         x, c = self.x, self.c
         i = np.clip(np.searchsorted(x, flat, side="right") - 1, 0, x.size - 2)
         s = flat - x[i]
@@ -85,7 +99,7 @@ class Pieces:
                     term *= prefactor
                 res += term
             res[outside] = np.nan
-            out.append(res.reshape(*t.shape, c.shape[2]))
+            out.append(res)
         return out
 
     def derivative(self) -> Pieces:

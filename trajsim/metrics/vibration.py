@@ -375,11 +375,13 @@ def _fit_ringing(tw: np.ndarray, e: np.ndarray) -> tuple[float, float | None, fl
     band = (RING_MIN_PERIODS / span, 1.0 / (RING_SAMPLES_PER_PERIOD * dt))
     rho_max = 2.0 * np.pi * band[1]
     # The slow recovery alone, over a grid of rates: what it leaves shows the oscillation.
-    slow = []
+    best = None  # only the best kept: a 60 s settle window would hold 16 x 2.4 MB otherwise
     for rho in np.geomspace(0.3 / span, rho_max, 16):
         q_slow = np.linalg.qr(_slow(tw, rho))[0]
-        slow.append((y - q_slow @ (q_slow.T @ y), rho, q_slow))
-    r0, rho0, q0 = min(slow, key=lambda s: float(s[0] @ s[0]))
+        left = y - q_slow @ (q_slow.T @ y)
+        if best is None or float(left @ left) < float(best[0] @ best[0]):
+            best = (left, rho, q_slow)
+    r0, rho0, q0 = best
     if float(np.sqrt(np.mean(r0**2))) < _EXACT_FIT:  # the slow recovery alone explains it all
         return 0.0, None, float(np.sqrt(np.mean(r0**2))) * scale
 
