@@ -47,6 +47,7 @@ from trajsim.recording.record import Recording, write_recording
 from trajsim.results import PlannerResult
 from trajsim.sim.controllers import ControllerConfig
 from trajsim.sim.dynamics import reference_dynamics
+from trajsim.sim.log import POSE_RATE_HZ
 from trajsim.sim.robot import Robot, load_robot
 from trajsim.sim.simulation import simulate
 from trajsim.task import JointTask
@@ -144,7 +145,7 @@ def _measured(
     robot: Robot, name: str, trajectory: Trajectory, duration_s: float = DURATION_S
 ) -> PlannerResult:
     """Simulate and measure one planner as `trajsim run` hands it to the recorder."""
-    log = simulate(robot, trajectory, CONTROLLER, duration_s=duration_s)
+    log = simulate(robot, trajectory, CONTROLLER, duration_s=duration_s, pose_rate_hz=POSE_RATE_HZ)
     held = trajectory.sample(np.minimum(log.t, trajectory.duration))  # at rest after its end
     reference = Sample(log.t, held.q, held.qd, held.qdd, held.qddd)  # at the log's times, as in a run
     tau_ref, ee_ref = reference_dynamics(robot, reference.q, reference.qd, reference.qdd)
