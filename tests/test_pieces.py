@@ -38,7 +38,7 @@ def test_values_and_derivatives_are_ppolys(seed, k, m, dof, lead_zero) -> None:
        st.sets(st.integers(0, 3), min_size=1))  # fmt: skip
 def test_derivatives_at_once_are_each_derivative_to_the_bit(seed, k, m, dof, lead_zero, orders) -> None:
     """`derivatives` shares the lookup and powers of t - x[i] between orders: the same floats as
-    one call per order, NaN outside included, in any order asked."""
+    one call per order (each checked against scipy above), NaN outside included, in any order."""
     x, c = _case(seed, k, m, dof, lead_zero)
     ours = Pieces(c, x)
     t = np.concatenate([np.linspace(-0.5, x[-1] + 0.5, 201), x])

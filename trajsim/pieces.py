@@ -41,29 +41,15 @@ class Pieces:
     def __call__(self, t: np.ndarray, nu: int = 0) -> np.ndarray:
         """The `nu`-th derivative at times `t` (T,) -> (T, dof); NaN outside [x[0], x[-1]]
         (scipy's extrapolate=False), each end belonging to its piece."""
-        if self.compiled is not None:
-            return self.compiled(t, nu)
-        t = np.asarray(t, dtype=float)
-        flat = t.ravel()
-        x, c = self.x, self.c
-        i = np.clip(np.searchsorted(x, flat, side="right") - 1, 0, x.size - 2)
-        s = flat - x[i]
-        k = c.shape[0]
-        res = np.zeros((flat.size, c.shape[2]))
-        z = np.ones(flat.size)
-        for kp in range(nu, k):  # the term of power kp - nu, as scipy's evaluate_poly1 sums it
-            prefactor = float(np.prod(np.arange(kp, kp - nu, -1))) if nu else 1.0
-            res = res + c[k - kp - 1, i] * z[:, None] * prefactor
-            if kp < k - 1:
-                z = z * s
-        res[(flat < x[0]) | (flat > x[-1])] = np.nan
-        return res.reshape(*t.shape, c.shape[2])
+        return self.derivatives(t, (nu,))[0]
 
     def derivatives(self, t: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
-        """`[self(t, nu) for nu in orders]`, to the bit, with the piece lookup, the coefficient
-        gather and the powers of t - x[i] done once for all of them (sampling q, qd, qdd and
-        qddd one by one repeated each four times; scipy does this in compiled code), `CHUNK`
-        samples at a time so that the gathered coefficients stay a few MB on a long run."""
+        """The derivatives `orders` at times `t`, each (T, dof), NaN outside [x[0], x[-1]]: the piece
+        lookup, the coefficient gather and the powers of t - x[i] done once for all of them
+        (q, qd, qdd and qddd one at a time would repeat each four times; scipy does this in
+        compiled code), `CHUNK` samples at a time so that the gathered coefficients stay a
+        few MB on a long run. Each order's terms are summed from the lowest power up with
+        scipy's falling-factorial prefactors, as its `evaluate` does."""
         if self.compiled is not None:
             return [self.compiled(t, nu) for nu in orders]
         t = np.asarray(t, dtype=float)
