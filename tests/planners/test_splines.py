@@ -438,10 +438,12 @@ def test_bspline_rest_ends_property(seed: int, n: int, dof: int, degree: int, va
         assert np.abs(ends.derivative(r)).max() > 1e-6
     if degree >= 2:
         assert_continuous(traj, degree - 1, rtol=1e-7)
-    if variant == "smoothing":  # SSE = s unless s is below the unpenalised least-squares residual
+    if variant == "smoothing":  # SSE = s, clamped to what the penalty reaches (`rest_smoothing`)
         sse = np.sum((traj.sample(task.times).q - task.waypoints) ** 2)
         floor = bspline_fit(task, degree=degree, control_points=n)[1].rms_distance_rad ** 2 * n
-        np.testing.assert_allclose(sse, max(options["smoothing"], floor), rtol=1e-6)
+        stiff = bspline_fit(task, degree=degree, smoothing=1e12)[0]  # the penalty alone: lambda -> inf
+        ceiling = np.sum((stiff.sample(task.times).q - task.waypoints) ** 2)
+        np.testing.assert_allclose(sse, min(max(options["smoothing"], floor), ceiling), rtol=1e-6)
     assert report.max_distance_rad >= report.rms_distance_rad
 
 
