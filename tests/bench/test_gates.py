@@ -118,16 +118,30 @@ values = st.floats(-1e6, 1e6, allow_nan=False)
 
 
 @settings(max_examples=200, deadline=None)
-@given(was=values, now=values, tol=st.floats(0.0, 2.0), key=st.sampled_from(["tracking_rms_rad", "ldlj_ref"]))
+@given(was=values, now=values, tol=st.floats(0.0, 2.0),
+       key=st.sampled_from(["tracking_rms_rad", "ldlj_ref", "ringing_rad"]))  # fmt: skip
 def test_compare_and_the_baseline_gate_apply_one_rule(was: float, now: float, tol: float, key: str) -> None:
     """`regressed` (what `compare` marks) fails exactly where `baseline_failures` does, on the
-    metric's worse side of `bound`: beyond tol |was| + ABSOLUTE_SLACK."""
+    metric's worse side of `bound`: beyond tol |was| + the larger of ABSOLUTE_SLACK and the
+    metric's resolution."""
     doc = lambda v: {"scenario": "s", "planners": {"p": {"status": "ok", "metrics": {key: v}}}}  # noqa: E731
-    lower = key == "tracking_rms_rad"
+    lower = key != "ldlj_ref"
     failed = baseline_failures(doc(was), {"s": doc(now)}, {"*": tol})
-    assert bool(failed) == regressed(was, now, lower, tol)
-    limit = bound(was, lower, tol)
-    assert regressed(was, now, lower, tol) == ((now > limit) if lower else (now < limit))
+    assert bool(failed) == regressed(was, now, lower, tol, key)
+    limit = bound(was, lower, tol, key)
+    assert regressed(was, now, lower, tol, key) == ((now > limit) if lower else (now < limit))
+
+
+def test_ringing_below_a_microradian_is_no_regression() -> None:
+    """A rigid, exactly known arm's ringing flips between 0 and ~1e-7 rad with the fit's last
+    steps (quickstart's cubic read 0, then 1.57e-7): within `ringing_rad`'s 1e-6 rad resolution,
+    no regression; 0 -> 2e-6 rad is one. Other metrics keep the exact 1e-12 slack."""
+    doc = lambda key, v: {"scenario": "s", "planners": {"p": {"status": "ok", "metrics": {key: v}}}}  # noqa: E731
+    assert baseline_failures(doc("ringing_rad", 0.0), {"s": doc("ringing_rad", 1.57e-7)}, {"*": 0.1}) == []
+    failed = baseline_failures(doc("ringing_rad", 0.0), {"s": doc("ringing_rad", 2e-6)}, {"*": 0.1})
+    assert failed == ["s: p.ringing_rad = 2e-06 regressed: baseline 0, bound 1e-06"]
+    assert baseline_failures(doc("residual_vibration_rad", 0.0), {"s": doc("residual_vibration_rad", 1e-9)},
+                             {"*": 0.1})  # fmt: skip
 
 
 def test_compare_reads_each_metrics_direction_and_null_rule() -> None:

@@ -130,7 +130,7 @@ def changes(a: Mapping[str, Any], b: Mapping[str, Any], tolerances: Mapping[str,
                 else:
                     verdict = _verdict(key, x, y)
                 lower, tol = better(key) == "lower", tolerance_of(key, tolerances or {})
-                hit = key in gated and x is not None and y is not None and regressed(x, y, lower, tol)
+                hit = key in gated and x is not None and y is not None and regressed(x, y, lower, tol, key)
                 out.append(Change(name, label, key, x, y, verdict, key in gated, hit))
     return out
 

@@ -6,7 +6,14 @@ from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 from trajsim.limits import KINDS
-from trajsim.metrics.catalog import METRICS, VIOLATION_FIELDS_SPEC, VIOLATIONS, comparable, violation_names
+from trajsim.metrics.catalog import (
+    METRICS,
+    VIOLATION_FIELDS_SPEC,
+    VIOLATIONS,
+    comparable,
+    resolution,
+    violation_names,
+)
 
 DEFAULT_TOLERANCE = 0.1
 """Relative slack allowed before a metric counts as a regression."""
@@ -87,16 +94,17 @@ def gated_metrics(metrics: Mapping[str, Any]) -> Iterator[tuple[str, float, bool
     return metric_values(metrics, gated_only=True)
 
 
-def bound(was: float, lower: bool, tolerance: float) -> float:
+def bound(was: float, lower: bool, tolerance: float, key: str = "") -> float:
     """The worst value that still passes against baseline `was`: `tolerance` relative slack plus
-    `ABSOLUTE_SLACK`, on the metric's worse side. The one rule of `bench --baseline` and `compare`."""
-    slack = tolerance * abs(was) + ABSOLUTE_SLACK
+    `ABSOLUTE_SLACK` or metric `key`'s resolution (`catalog.Metric.resolution`), whichever is
+    larger, on the metric's worse side. The one rule of `bench --baseline` and `compare`."""
+    slack = tolerance * abs(was) + max(ABSOLUTE_SLACK, resolution(key))
     return was + slack if lower else was - slack
 
 
-def regressed(was: float, value: float, lower: bool, tolerance: float) -> bool:
+def regressed(was: float, value: float, lower: bool, tolerance: float, key: str = "") -> bool:
     """Whether `value` is worse than baseline `was` beyond `bound`."""
-    limit = bound(was, lower, tolerance)
+    limit = bound(was, lower, tolerance, key)
     return value > limit if lower else value < limit
 
 
@@ -149,7 +157,7 @@ def baseline_failures(
                 if key not in fresh:
                     continue
                 value, tol = fresh[key][0], tolerance_of(key, tolerances)
-                if regressed(was, value, lower, tol):
+                if regressed(was, value, lower, tol, key):
                     failures.append(f"{where}.{key} = {value:.6g} regressed: baseline {was:.6g}, "
-                                    f"bound {bound(was, lower, tol):.6g}")  # fmt: skip
+                                    f"bound {bound(was, lower, tol, key):.6g}")  # fmt: skip
     return failures

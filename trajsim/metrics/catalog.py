@@ -63,6 +63,8 @@ class Metric:
         drop: the terminal table leaves the highest first out when it would not fit (0 stays).
         terminal: False: in the Markdown table only.
         cartesian_only: measured against a pose reference: joint tasks have none.
+        resolution: the smallest change the metric resolves, in its unit: below it the baseline
+            gate sees no regression (0 for most, whose zero is exact; see `ringing_rad`).
     """
 
     key: str
@@ -76,6 +78,7 @@ class Metric:
     drop: int = 0
     terminal: bool = True
     cartesian_only: bool = False
+    resolution: float = 0.0
 
     @property
     def gated(self) -> bool:
@@ -113,8 +116,11 @@ METRICS: tuple[Metric, ...] = (
            null=NEVER, drop=8),
     Metric("overshoot_rad", "rad", "lower", "overshoot rad", "how far past the goal it goes", ".2e",
            terminal=False),
+    # A fit reads a damped sinusoid in a window: at a tenth of a microradian (an exactly known rigid
+    # arm under computed torque) whether it calls it ringing or slow recovery turns on the fit's last
+    # steps, so 0 -> 1.6e-7 rad is no regression. A microradian is 0.5 um at 0.5 m.
     Metric("ringing_rad", "rad", "lower", "ring rad",
-           "amplitude of the oscillation after the reference ends", ".2e", drop=10),
+           "amplitude of the oscillation after the reference ends", ".2e", drop=10, resolution=1e-6),
     Metric("ringing_hz", "Hz", None, "ring Hz", "frequency of that oscillation", ".3g",
            null=NO_RINGING, drop=9),
     Metric("peak_torque_nm", "N m", "lower", "peak τ N m", "peak |applied torque|", terminal=False),
@@ -200,6 +206,12 @@ def better(name: str) -> Better:
     if spec is None:
         raise ValueError(f"`key` must be a metric of the JSON (docs/design.md, Metrics), got {name!r}")
     return "lower" if isinstance(spec, ViolationField) else spec.better
+
+
+def resolution(name: str) -> float:
+    """`Metric.resolution` of a metric name (0 for a violation or an unknown name)."""
+    spec = lookup(name)
+    return spec.resolution if isinstance(spec, Metric) else 0.0
 
 
 def null_of(name: str) -> Null:
