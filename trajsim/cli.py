@@ -607,7 +607,17 @@ def cmd_modes(args: argparse.Namespace) -> int:
     lines = ["Structure: rigid joints (no joint_stiffness), no structural modes"]
     if found.structure is not None:
         lines = structure_text(found.structure, found.structure_gravity, names)
-    print("\n".join([*lines, "", *loop_text(found.closed_loop, controller.kind, controller, names)]))
+    ruled = None
+    if controller.kind == "servo":
+        from trajsim.sim.servo import servo_gains
+
+        ruled = servo_gains(robot, controller, plant, args.timestep)
+    elif controller.kind == "joint_impedance":
+        from trajsim.sim.joint_impedance import impedance_gains
+
+        ruled = impedance_gains(robot, controller, plant)[:2]
+    loop = loop_text(found.closed_loop, controller.kind, controller, names, ruled)
+    print("\n".join([*lines, "", *loop]))
     return ExitCode.OK
 
 

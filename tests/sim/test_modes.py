@@ -461,3 +461,16 @@ def test_a_jerk_phase_of_one_period_nulls_the_ringing(panda, arm):
     )
     assert half[0] > 1e-4  # the comparison move rings
     assert null[0] <= 0.10 * half[0]
+
+
+def test_modes_prints_the_gains_a_ruled_controller_resolved(capsys):
+    """`trajsim modes` says "kp rule = ..." with the rule's numbers: the servo's position loop
+    omega_v / 4 with omega_v = (pi / 3) / dead time (1 ms delay + 1 ms lag + half a 1 ms period on
+    the realistic Panda), its velocity loop B omega_v with the preset's rotor inertia on joints 1-4."""
+    from trajsim.cli import main
+
+    assert main(["modes", "panda", "--plant", "realistic", "--controller", "servo"]) == 0
+    header = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("Closed loop"))
+    omega_v = (np.pi / 3) / (0.001 + 0.001 + 0.0005)
+    assert f"kp rule = {omega_v / 4:.4g}," in header
+    assert f"kd rule = [{0.5 * omega_v:.4g}, " in header, header

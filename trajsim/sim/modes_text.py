@@ -18,14 +18,21 @@ def dominant_joints(shape: np.ndarray, names: tuple[str, ...], most: int = 3) ->
     return ", ".join(f"{names[j]} {scaled[j]:+.2f}" for j in order)
 
 
-def _gains(controller: ControllerConfig, dof: int) -> str:
-    """The gains as given; a ruled kind's (servo, joint_impedance) left-out gains say "rule"."""
+def _gains(controller: ControllerConfig, dof: int, ruled_gains: tuple | None = None) -> str:
+    """The gains as given; a ruled kind's (servo, joint_impedance) left-out gains say "rule", with
+    the values the rule gave when `ruled_gains` (kp, kd, ki) holds them."""
     ruled = controller.kind in RULED
+
+    def values(v: np.ndarray) -> str:
+        return f"{v[0]:.4g}" if np.all(v == v[0]) else f"[{', '.join(f'{x:.4g}' for x in v)}]"
 
     def one(name: str, v: np.ndarray | None) -> str:
         if v is None:
-            return f"{name} rule"
-        return f"{name} {v[0]:g}" if np.all(v == v[0]) else f"{name} [{', '.join(f'{x:g}' for x in v)}]"
+            k = ("kp", "kd", "ki").index(name)
+            if ruled_gains is None or k >= len(ruled_gains):
+                return f"{name} rule"
+            return f"{name} rule = {values(np.asarray(ruled_gains[k], float))}"
+        return f"{name} {values(v)}"
 
     given = [controller.given(k, dof) for k in ("kp", "kd", "ki")]
     if not ruled:
@@ -51,12 +58,17 @@ def structure_text(held: StructureModes, gravity: StructureModes, names: tuple[s
 
 
 def loop_text(
-    loop: ClosedLoopModes, kind: str, controller: ControllerConfig, names: tuple[str, ...]
+    loop: ClosedLoopModes,
+    kind: str,
+    controller: ControllerConfig,
+    names: tuple[str, ...],
+    ruled_gains: tuple | None = None,
 ) -> list[str]:
-    """The closed loop's table, its real poles and what was dropped."""
+    """The closed loop's table, its real poles and what was dropped; `ruled_gains` (kp, kd, ki)
+    are a ruled kind's gains as its rule resolved them, printed beside "rule"."""
     step = f"{loop.timestep_s * 1e3:g} ms steps, delay {loop.delay_steps}, hold {loop.hold_steps} step(s)"
     lines = [
-        f"Closed loop, {kind} ({_gains(controller, len(names))}), linearised: {step}",
+        f"Closed loop, {kind} ({_gains(controller, len(names), ruled_gains)}), linearised: {step}",
         f"  {'mode':>4}  {'Hz':>8}  {'zeta':>6}  shape (dominant joints)",
     ]
     for k in range(loop.hz.size):
