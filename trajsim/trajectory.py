@@ -183,9 +183,11 @@ class PiecewisePolynomial:
     def from_ppoly(cls, pp: PPoly) -> PiecewisePolynomial:
         """Wrap a scipy PPoly (e.g. a CubicSpline) whose values are (dof,) vectors; it samples with
         scipy's compiled evaluation (`Pieces.compiled`), as its maker imported scipy already."""
+        from scipy.interpolate import PPoly  # imported already by whoever made `pp`
+
         self = cls(pp.x, pp.c)
         c, x = self._pp.c, self._pp.x
-        self._pp = Pieces(c, x, type(pp).construct_fast(c, x, extrapolate=False))
+        self._pp = Pieces(c, x, PPoly.construct_fast(c, x, extrapolate=False))
         self._derivs = [self._pp]
         return self
 

@@ -261,12 +261,13 @@ def _trust_region_step(
     if norm <= radius:
         return p, 0.0
     lo, hi = 0.0, float(np.linalg.norm(sr)) / radius  # |p(hi)| <= radius (More 1978)
+    live = s > 0.0  # a zero singular value adds nothing to the step (sr = 0), nor to its slope
+    sr2, s2 = sr[live] ** 2, s[live] ** 2
     for _ in range(_LMPAR_ITERATIONS):
         if abs(norm - radius) <= 0.1 * radius:
             break
         lo, hi = (lam, hi) if norm > radius else (lo, lam)
-        live = s > 0.0  # a zero singular value adds nothing to the step (sr = 0), nor to its slope
-        slope = -float(np.sum(sr[live] ** 2 / (s[live] ** 2 + lam) ** 3)) / norm  # d|p| / d lambda
+        slope = -float(np.sum(sr2 / (s2 + lam) ** 3)) / norm  # d|p| / d lambda
         lam += (1.0 / norm - 1.0 / radius) * norm * norm / slope
         if not lo < lam < hi:
             lam = max(0.5 * (lo + hi), 1e-3 * hi)

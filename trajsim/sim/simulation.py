@@ -35,7 +35,7 @@ from trajsim.sim.log import (
     reference_rows,
     reference_samples,
 )
-from trajsim.sim.pid_rollout import BAD_STATE, divergence_text, feedforward, pid_variant, run_rollout
+from trajsim.sim.pid_rollout import bad_state_counters, divergence_text, feedforward, pid_variant, run_rollout
 from trajsim.sim.robot import Robot
 from trajsim.sim.servo import servo_as_pid
 from trajsim.trajectory import OnlineGenerator, Trajectory
@@ -197,7 +197,7 @@ def _python_loop(
     xfrc_applied = data.xfrc_applied.reshape(-1)
     cqpos, cqvel, cqacc, cfrc = cdata.qpos, cdata.qvel, cdata.qacc, cdata.qfrc_inverse
     sid = robot.ee_site_id
-    bad = [data.warning[int(w)] for w in BAD_STATE]
+    bad, clean = bad_state_counters(data)
     inverse, step = mujoco.mj_inverse, mujoco.mj_step
     kinematics, com_pos, rne = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_rne
     gravity = np.zeros(nominal.nv)
@@ -242,7 +242,7 @@ def _python_loop(
         if xfrc is not None:
             xfrc_applied[:] = xfrc[k]
         step(plant, data)
-        if bad[0].number or bad[1].number or bad[2].number or bad[3].number:
+        if bad.tobytes() != clean:
             rows, div_k = k, k
             break
         lqdd[k] = qacc[da]
