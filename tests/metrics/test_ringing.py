@@ -78,6 +78,8 @@ def test_the_worst_joint_and_the_windows_edges() -> None:
     assert ringing(t[:900], np.zeros((900, 2)), -e[:900], 1.0) is None
     n = RING_MIN_SAMPLES - 1
     assert ringing(t[:1000 + n], np.zeros((1000 + n, 2)), -e[:1000 + n], 1.0) is None
+    n = RING_MIN_SAMPLES  # "fewer than RING_MIN_SAMPLES" is None; exactly that many is measured
+    assert ringing(t[:1000 + n], np.zeros((1000 + n, 2)), -e[:1000 + n], 1.0) is not None
 
 
 def test_a_shift_of_time_or_angle_and_a_scale_of_the_error() -> None:
@@ -90,6 +92,21 @@ def test_a_shift_of_time_or_angle_and_a_scale_of_the_error() -> None:
     assert got is not None and got[0] == pytest.approx(a, rel=1e-6) and got[1] == pytest.approx(f, rel=1e-6)
     a10, f10 = _read(10.0 * e)
     assert a10 == pytest.approx(10.0 * a, rel=1e-6) and f10 == pytest.approx(f, rel=1e-6)
+
+
+@pytest.mark.parametrize("f", [5.0, 10.0, 20.0])
+def test_an_oscillation_damped_beyond_the_fits_range_is_slow_recovery(f: float) -> None:
+    """Damped at 0.4, beyond the fit's 0.3 (a period takes e^(-2 pi 0.4) = 8 % of it), the
+    oscillation is an arm's slow return to its goal, not ringing: (0, None). The same oscillation
+    damped at 0.2 is ringing, read at its damped frequency f sqrt(1 - zeta^2)."""
+    w = 2 * math.pi * f
+
+    def e(zeta: float) -> np.ndarray:
+        return 1e-3 * np.exp(-zeta * w * T_WIN) * np.cos(w * math.sqrt(1 - zeta**2) * T_WIN)
+
+    assert _read(e(0.4)) == (0.0, None)
+    amplitude, f_hz = _read(e(0.2))
+    assert amplitude == pytest.approx(1e-3, rel=0.05) and f_hz == pytest.approx(f * math.sqrt(0.96), rel=0.01)
 
 
 @pytest.mark.parametrize(("A", "lam", "tol", "offset"), [(1e-2, 5.0, 1e-3, 0.0), (-3e-3, 20.0, 1e-4, 0.05)])

@@ -210,3 +210,20 @@ def test_energy_scales_with_torque_and_is_zero_at_rest(k: float, seed: int) -> N
     assert energy(t, k * tau, qd) == pytest.approx(abs(k) * energy(t, tau, qd), rel=1e-9)
     assert energy(t, tau, np.zeros_like(qd)) == 0.0  # holding still does no work
     assert energy(t, tau, qd) >= abs(np.trapezoid(np.sum(tau * qd, axis=1), t)) - 1e-12  # |∫P| <= ∫|P|
+
+
+@settings(max_examples=30, deadline=None)
+@given(exponent=st.floats(-4.0, 3.0), sign=st.sampled_from([1.0, -1.0]))
+def test_overshoot_and_approach_direction_do_not_depend_on_the_moves_size(exponent: float, sign: float
+                                                                          ) -> None:  # fmt: skip
+    """The via-point move 0 -> 1.5 -> 1 scaled by c (a 1e-4 rad nudge or a 1e3 rad sweep, either
+    way): it still arrives from the via point's side (direction -sign c), and the arm going c d
+    past the goal after the end is an overshoot of |c| d. The final approach is judged against
+    the joint's own peak speed, so a move's size (its unit) cannot change the side it arrives from."""
+    c, d = sign * 10.0**exponent, 2e-3
+    t = np.arange(0.0, 2.0 + DT / 2, DT)
+    q_ref = np.where(t < 0.5, 3.0 * t, np.where(t < 1.5, 1.5 - 0.5 * (t - 0.5), 1.0))[:, None]
+    qd_ref = np.gradient(q_ref, t, axis=0)
+    q = q_ref - d * (t > 1.7)[:, None]
+    assert approach_direction(c * qd_ref)[0] == -np.sign(c)
+    assert overshoot(t, c * q_ref, c * qd_ref, c * q, 1.5) == pytest.approx(abs(c) * d, rel=1e-9)
