@@ -162,3 +162,42 @@ def test_torque_rate_rule() -> None:
 def test_cycle_times_reach_the_end_in_whole_cycles() -> None:
     t = cycle_times(0.0105, 1000.0)
     assert t.size == 12 and t[-1] == 0.0105 and np.allclose(np.diff(t[:-1]), 1e-3)
+
+
+def test_a_jump_down_is_a_velocity_violation_at_its_cycle_against_the_lower_limit() -> None:
+    """joint2 steps down 0.01 rad at cycle 5: v = -0.01 / 1 ms = -10 rad/s at t = 5 ms, beyond
+    -2.175. The acceleration and jerk break at the same cycle; velocity is listed before them, so
+    it is the verdict, and its limit is the bound it broke, the lower one."""
+    profile = PANDA.interfaces["fer"]
+    q = np.repeat(HOME[None], 20, axis=0)
+    q[5:, 1] -= 0.01
+    verdict = check_command(q, profile, NAMES, start=HOME)
+    assert verdict.result == "joint_motion_generator_velocity_limits_violation"
+    assert (verdict.joint, verdict.quantity) == ("joint2", "velocity")
+    assert verdict.time_s == pytest.approx(5 * DT, abs=1e-12)
+    assert verdict.value == pytest.approx(-0.01 / DT, rel=1e-9)
+    assert verdict.limit == -profile.velocity[1]
+
+
+def test_start_pose_invalid_names_the_joint_its_command_and_the_pose_it_stands_at() -> None:
+    """q_c(0) off the measured pose on joint4 only, by 2e-6 rad (over the 1e-6 allowed): the
+    verdict's value is the command there, its limit the pose the robot stands at."""
+    q = quintic(stream_1khz())
+    q[:, 3] += 2e-6
+    verdict = check_command(q, PANDA.interfaces["fer"], NAMES, start=HOME)
+    assert verdict.result == "joint_position_motion_generator_start_pose_invalid"
+    assert (verdict.joint, verdict.time_s) == ("joint4", 0.0)
+    assert verdict.value == HOME[3] + 2e-6 and verdict.limit == HOME[3]
+
+
+def test_ur_servoj_judges_the_first_target_from_where_the_arm_stands() -> None:
+    """The first target 0.05 rad from the arm's pose on joint3 implies 0.05 / 2 ms = 25 rad/s from
+    there, over the 20 rad/s JOINT_IGNORE_SPEED: ignored at t = 0, though the stream itself holds still."""
+    profile = UR5E.interfaces["servoj"]
+    names, home = UR5E.joint_names, UR5E.home
+    q = np.repeat(home[None], 10, axis=0)
+    q[:, 2] += 0.05
+    verdict = check_command(q, profile, names, start=home)
+    assert (verdict.result, verdict.joint, verdict.time_s) == ("servoj_target_ignored", "joint3", 0.0)
+    assert verdict.value == pytest.approx(25.0) and verdict.limit == 20.0
+    assert check_command(q, profile, names, start=q[0]).accepted  # from that pose it holds still
