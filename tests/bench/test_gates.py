@@ -170,3 +170,33 @@ def test_compare_reads_each_metrics_direction_and_null_rule() -> None:
     assert named == ["ldlj_ref", "settling_time_s", "violations.simulation.jerk.samples",
                      "violations.simulation.jerk.worst_excess"]  # fmt: skip
     assert found["settling_time_s"].b == float("inf") and found["settling_time_s"].delta is None
+
+
+def test_a_zero_tolerance_gates_exactly() -> None:
+    """`--tolerance 0` is allowed (a number >= 0): equal results pass, any worse value beyond
+    rounding fails, and a per-metric 0 leaves the others at the default."""
+    assert parse_tolerances(["0"]) == {"*": 0.0}
+    assert parse_tolerances(["tracking_rms_rad=0"]) == {"*": 0.1, "tracking_rms_rad": 0.0}
+    base = {"scenarios": {"s": entry(rms=1e-4)}}
+    assert baseline_failures(base, {"s": entry(rms=1e-4)}, parse_tolerances(["0"])) == []
+    worse = baseline_failures(base, {"s": entry(rms=1.001e-4)}, parse_tolerances(["0"]))
+    assert [f.split(" =")[0] for f in worse] == ["s: quintic.tracking_rms_rad"]
+
+
+def test_a_planner_failing_in_the_baseline_too_is_no_status_regression() -> None:
+    """Only a planner that was ok and no longer is fails on its status: one that failed in the
+    baseline and still fails (or now runs) is no regression of it."""
+    base = {"scenarios": {"s": entry(status="diverged")}}
+    assert baseline_failures(base, {"s": entry(status="diverged")}, parse_tolerances([])) == []
+    assert baseline_failures(base, {"s": entry(status="error")}, parse_tolerances([])) == []
+    assert baseline_failures(base, {"s": entry()}, parse_tolerances([])) == []
+
+
+def test_a_metric_missing_now_does_not_hide_the_next_ones_regression() -> None:
+    """A metric the baseline has and today's run lacks is skipped, not the end of the comparison:
+    ldlj_ref (after tracking_rms_rad in the catalogue's order) still regresses."""
+    base = {"scenarios": {"s": entry(rms=1e-4, ldlj=-5.0)}}
+    now = entry(rms=1e-4, ldlj=-6.0)
+    del now["planners"]["quintic"]["metrics"]["tracking_rms_rad"]
+    failures = baseline_failures(base, {"s": now}, parse_tolerances([]))
+    assert [f.split(" =")[0] for f in failures] == ["s: quintic.ldlj_ref"]
