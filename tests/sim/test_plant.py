@@ -173,6 +173,17 @@ def test_a_delay_shifts_the_applied_torque_by_exactly_its_steps(onelink, extra):
         np.testing.assert_array_equal(late.tau[:steps], np.repeat(base.tau[:1], steps, axis=0))  # primed
 
 
+def test_a_drives_feedforward_is_held_between_control_samples(onelink):
+    """pid_feedforward with zero gains at a 250 Hz control rate (4 physics steps a sample): the
+    applied torque is the feed-forward sampled at each control instant and held (a zero-order
+    hold), i.e. the every-step run's torque at step k - k mod 4."""
+    every = open_loop(0.0, onelink)
+    held = open_loop(0.0, onelink, {"control_rate_hz": 250.0})
+    k = np.arange(held.tau.shape[0])
+    np.testing.assert_array_equal(held.tau[:, 0], every.tau[k - k % 4, 0])
+    assert np.unique(held.tau[:, 0]).size > 10  # and the feed-forward does vary
+
+
 def test_lag_is_the_exact_first_order_response(onelink):
     """filterexact: after a command step u the torque is u + (tau0 - u) exp(-t / T), to rounding."""
     plant = plant_of(onelink, {"actuator_lag_s": 0.004})
