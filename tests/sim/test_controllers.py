@@ -227,6 +227,52 @@ def test_joint_impedance_yields_to_an_unmodelled_payload_by_its_two_springs(pand
     np.testing.assert_allclose(panda.home - q, expected, rtol=0.0, atol=0.02 * np.abs(expected).max())
 
 
+def test_joint_impedance_default_damping_is_critical_for_the_joints_mass_and_rotor(onelink):
+    """The rigid one-link arm (rotor B = 100 plus link 0.1 kg m^2: the motor appears as B itself,
+    no torque loop on a rigid joint) with K = 1000 N m/rad and the default D = 2 sqrt(K (M_ii + B)):
+    a constant torque F on the link from t = 0 moves it as the critically damped
+    x = (F / K)(1 - (1 + w t) e^(-w t)), w = sqrt(K / J), to within w h (semi-implicit Euler's
+    error at step h) of F / K."""
+    k, force, T = 1000.0, 10.0, 4.0
+    push = Push("link", (0.0, 0.0, 0.0), 0.0, T + 1.0, torque_nm=(0.0, 0.0, force))
+    ctl = ControllerConfig("joint_impedance", kp=k)
+    log = simulate(onelink, hold([0.0], T), ctl, duration_s=T, disturbances=[push])
+    w = np.sqrt(k / J_ONELINK)
+    x = (force / k) * (1.0 - (1.0 + w * log.t) * np.exp(-w * log.t))
+    np.testing.assert_allclose(log.q[:, 0], x, rtol=0.0, atol=w * 0.001 * force / k)
+
+
+def test_joint_impedance_motor_reference_rate_carries_the_gears_sag_rate(panda):
+    """The damping acts on thetad_d = d/dt (q_d + K_gear^-1 g(q_d)) (Ott et al.'s static
+    equivalence, differentiated): the damping's share of the law's reference part, D thetad_d, is
+    D (qd_d + K_gear^-1 dg/dq qd_d), with g MuJoCo's gravity torque and dg/dq by central differences
+    in q (not the control step's time differences), to 1 % of the sag's largest rate."""
+    from dataclasses import replace
+
+    from trajsim.sim.joint_impedance import impedance_plan
+    from trajsim.sim.log import reference_samples
+
+    plant = plant_of(panda, QUIET)
+    plan = impedance_plan(panda, panda.model, ControllerConfig("joint_impedance"), plant, 0.001)
+    ref = reference_samples(cubic_move(panda.home - 0.4, panda.home + 0.3, 1.0), np.arange(1001) * 0.001)
+    q, qd, qdd = ref
+    rate = (plan.reference_share(panda, q, qd, qdd) - replace(plan, damping=0.0 * plan.damping)
+            .reference_share(panda, q, qd, qdd)) / plan.damping  # fmt: skip
+    data = mujoco.MjData(panda.model)
+
+    def g(x: np.ndarray) -> np.ndarray:
+        data.qpos[panda.qpos_adr], data.qvel[:] = x, 0.0
+        mujoco.mj_forward(panda.model, data)
+        return data.qfrc_bias[panda.dof_adr].copy()
+
+    def dg_dq(x: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+        return np.column_stack([(g(x + eps * e) - g(x - eps * e)) / (2 * eps) for e in np.eye(panda.dof)])
+
+    sag_rate = np.array([dg_dq(qk) @ vk for qk, vk in zip(q, qd, strict=True)]) / plant.joint_stiffness
+    assert np.abs(sag_rate).max() > 1e-3  # the sag does change along the move
+    np.testing.assert_allclose(rate, qd + sag_rate, rtol=0.0, atol=0.01 * np.abs(sag_rate).max())
+
+
 def motor_frequency(onelink, ratio: float) -> tuple[float, float]:
     """(measured, predicted) rad/s of the one-link motor's free oscillation under an undamped motor
     impedance K = 100 N m/rad with the torque loop's apparent inertia `ratio` B: measured from the
