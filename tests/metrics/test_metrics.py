@@ -567,3 +567,32 @@ def test_compute_metrics_settle_effort_and_sparc() -> None:
     assert m2["energy_j"] == energy(t, tau, qd_motor) != m["energy_j"]
     unset = replace(rigid, q_motor=None, qd_motor=None)  # None: a rigid arm
     assert compute_metrics(reference=ref, log=unset, **kw)["energy_j"] == m["energy_j"]
+
+
+def test_sparc_of_the_ee_sees_a_ripple_just_under_its_cutoff_at_the_logs_rate() -> None:
+    """SPARC sees the speed's spectrum below 10 Hz only, in Hz of the log's own rate: a 1 s bell
+    of end-effector speed with a 30 % ripple at 9.5 Hz (just under the cutoff) reads as the SPARC
+    of that exact speed at 1 kHz, the path's finite differences changing it by far less than 1e-3
+    (read at a rate 10 % off, the ripple would sit past the cutoff and the value move by 0.03)."""
+    from scipy.integrate import cumulative_trapezoid
+
+    from trajsim.metrics.smoothness import sparc
+
+    dt, T = 1e-3, 1.0
+    t = np.arange(0.0, T + 0.5 + dt / 2, dt)
+
+    def speed(x: np.ndarray) -> np.ndarray:
+        bell = np.where(x < T, np.sin(np.pi * np.clip(x / T, 0.0, 1.0)) ** 2, 0.0)
+        return bell * (1.0 + 0.3 * np.cos(2 * np.pi * 9.5 * x))
+
+    fine = np.linspace(0.0, t[-1], 20 * (t.size - 1) + 1)
+    x = cumulative_trapezoid(speed(fine), fine, initial=0.0)[::20]  # the path along x, to O(dt^2 / 400)
+    path = np.column_stack([x, np.zeros_like(x), np.zeros_like(x)])
+    clipped = quintic(np.array([0.5, -0.3]), T, np.minimum(t, T))
+    ref = _held_after(Sample(t, clipped.q, clipped.qd, clipped.qdd, clipped.qddd), T)
+    log = replace(_log(ref), ee_pos=path)
+    m = compute_metrics(reference=ref, log=log, limits=JointLimits.unlimited(2), planning_time_ms=0.0,
+                        duration_s=T, reference_ee_pos=path)  # fmt: skip
+    exact = sparc(speed(t), 1.0 / dt)
+    assert m["sparc_ee_sim"] == pytest.approx(exact, abs=1e-3)
+    assert m["sparc_ee_ref"] == pytest.approx(exact, abs=1e-3)
