@@ -227,3 +227,13 @@ def test_overshoot_and_approach_direction_do_not_depend_on_the_moves_size(expone
     q = q_ref - d * (t > 1.7)[:, None]
     assert approach_direction(c * qd_ref)[0] == -np.sign(c)
     assert overshoot(t, c * q_ref, c * qd_ref, c * q, 1.5) == pytest.approx(abs(c) * d, rel=1e-9)
+
+
+def test_an_error_exactly_at_the_tolerance_is_within_the_band() -> None:
+    """The band is closed, |e| <= tol (the docstring's definition): a steady error of exactly tol
+    (2^-10 rad, exact in binary, so no rounding decides it) has settled from the reference's end on."""
+    end, tol = 1.0, 2.0**-10
+    t, q_ref = _move(end)
+    assert settling_time(t, q_ref, q_ref - tol, end, tol) == 0.0
+    assert settling_time(t, q_ref, q_ref + tol, end, tol) == 0.0
+    assert settling_time(t, q_ref, q_ref + 2 * tol, end, tol) is None
