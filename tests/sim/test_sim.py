@@ -259,12 +259,17 @@ def test_pid_rollout_equals_plain_python_loop(planar, push):
     n = log.steps
     ctrl = np.zeros((n, v.model.nu))
     ctrl[:, v.pids] = log.q_ref
-    # Feed-forward from MuJoCo's inverse dynamics plus kd qd_ref (the plugin's D term is -kd qd).
+    # Feed-forward: the reference's inverse dynamics plus kd qd_ref (the plugin's D term is -kd qd),
+    # as the batch computes it (held to mj_inverse here, and in tests/sim/test_batch_inverse.py).
+    from trajsim.sim.dynamics import reference_dynamics
+
+    tau_ff = reference_dynamics(planar, log.q_ref, log.qd_ref, log.qdd_ref, path=False)[0]
     d = mujoco.MjData(planar.model)
-    for k in range(n):
+    for k in (0, n // 3, n - 1):
         d.qpos[:], d.qvel[:], d.qacc[:] = log.q_ref[k], log.qd_ref[k], log.qdd_ref[k]
         mujoco.mj_inverse(planar.model, d)
-        ctrl[k, v.motors] = d.qfrc_inverse + 40.0 * log.qd_ref[k]
+        np.testing.assert_allclose(tau_ff[k], d.qfrc_inverse, rtol=1e-12, atol=1e-12)
+    ctrl[:, v.motors] = tau_ff + 40.0 * log.qd_ref
     xfrc = None
     if push:
         xfrc = np.zeros((n, v.model.nbody * 6))
@@ -302,8 +307,13 @@ def test_online_generator_matches_trajectory(planar, cfg):
     online = simulate(planar, gen, cfg, duration_s=1.2)
     offline = simulate(planar, MOVE, cfg, duration_s=1.2)
     np.testing.assert_array_equal(online.q_ref, offline.q_ref)
-    np.testing.assert_array_equal(online.q, offline.q)  # PID: Python loop == rollout, bit for bit
-    np.testing.assert_array_equal(online.tau, offline.tau)
+    if cfg.kind == "pid_feedforward":  # the online feed-forward is mj_inverse's, the sampled one
+        # the batch's (trajsim.sim.batch_inverse): equal to rounding, so the runs are too
+        np.testing.assert_allclose(online.q, offline.q, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(online.tau, offline.tau, rtol=0, atol=1e-9)
+    else:  # the same arithmetic on both paths: bit for bit
+        np.testing.assert_array_equal(online.q, offline.q)
+        np.testing.assert_array_equal(online.tau, offline.tau)
     np.testing.assert_array_equal(gen.feedback[5], online.q[5])  # fed the measured q
 
 
@@ -452,9 +462,10 @@ def test_kept_body_poses_end_with_a_diverged_log(planar, cfg):
 
 @pytest.mark.parametrize("name", ["panda", "jaco", "ur5e"])
 def test_inverse_and_gravity_is_mujocos_inverse_dynamics_and_at_rest(name):
-    """One pass gives what two `mj_inverse` passes give: the reference's inverse dynamics, bit for
-    bit, and g(q) equal to `mj_inverse(q, 0, 0)` bit for bit wherever it says so (`at_rest`); the
-    jaco's friction loss is a constraint MuJoCo keeps at rest, so there it must say no."""
+    """One pass gives what two `mj_inverse` passes give: the reference's inverse dynamics, and g(q)
+    equal to `mj_inverse(q, 0, 0)` wherever it says so (`at_rest`), each to rounding (the batch
+    sums in another order than MuJoCo); the jaco's friction loss is a constraint MuJoCo keeps at
+    rest, so there it must say no."""
     from trajsim.sim.dynamics import inverse_and_gravity, reference_dynamics
 
     robot = load_robot(name)
@@ -467,8 +478,20 @@ def test_inverse_and_gravity_is_mujocos_inverse_dynamics_and_at_rest(name):
     rest = reference_dynamics(robot, q, 0 * qd, 0 * qdd, path=False)[0]
     frictionloss = bool(np.any(robot.model.dof_frictionloss))
     assert at_rest is not frictionloss
+    def mujoco_rows(qd_rows, qdd_rows):
+        data, out = mujoco.MjData(robot.model), np.empty_like(q)
+        for k in range(q.shape[0]):
+            data.qpos[robot.qpos_adr], data.qvel[robot.dof_adr] = q[k], qd_rows[k]
+            data.qacc[robot.dof_adr] = qdd_rows[k]
+            mujoco.mj_inverse(robot.model, data)
+            out[k] = data.qfrc_inverse[robot.dof_adr]
+        return out
+
+    scale = 1e-12 * (1.0 + np.abs(tau).max())
+    np.testing.assert_allclose(tau, mujoco_rows(qd, qdd), rtol=0, atol=scale)
     if at_rest:
-        assert np.array_equal(g, rest)
+        np.testing.assert_allclose(g, mujoco_rows(0 * qd, 0 * qdd), rtol=0, atol=scale)
+        np.testing.assert_allclose(g, rest, rtol=0, atol=scale)
         from trajsim.sim.dynamics import gravity_after_inverse, has_rest_force
 
         assert not has_rest_force(robot.model)
@@ -477,7 +500,7 @@ def test_inverse_and_gravity_is_mujocos_inverse_dynamics_and_at_rest(name):
         mujoco.mj_inverse(robot.model, data)
         assert data.nefc == 0
         here = gravity_after_inverse(robot.model, data, robot.dof_adr, np.zeros(robot.model.nv))
-        assert np.array_equal(here, rest[7])
+        np.testing.assert_allclose(here, rest[7], rtol=0, atol=scale)
     beyond = q.copy()
     beyond[0, 0] = hi[0] + 0.1  # a joint limit crossed: a constraint at rest
     if np.isfinite(hi[0]) and robot.model.jnt_limited[robot.model.joint(robot.spec.joint_names[0]).id]:

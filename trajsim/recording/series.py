@@ -67,8 +67,8 @@ def reference_torque_and_path(
     r"""Reference torque $\tau = M(q)\ddot q + c(q, \dot q)$ and end-effector path, for a
     result that does not carry them (`PlannerResult.reference_tau` / `reference_ee_pos`).
 
-    Evaluated at <= 1000 evenly spaced samples (`trajsim.sim.dynamics.reference_dynamics`
-    is one `mj_inverse` per sample); a plot or a drawn path needs no more.
+    Evaluated at <= 1000 evenly spaced samples (`trajsim.sim.dynamics.reference_dynamics`);
+    a plot or a drawn path needs no more.
 
     Returns:
         (times (K,), torque (K, dof) in N m, end-effector positions (K, 3) in m, world frame).

@@ -1,10 +1,11 @@
-"""Inverse dynamics of a joint reference on a robot's nominal model (MuJoCo's mj_inverse)."""
+"""Inverse dynamics of a joint reference on a robot's nominal model (MuJoCo's mj_inverse, batched)."""
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
 
+from trajsim.sim.batch_inverse import inverse_rows
 from trajsim.sim.robot import Robot
 
 
@@ -28,68 +29,43 @@ def reference_dynamics(
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Joint torques (T, dof) in N m that realise a reference exactly, and its end-effector path (T, 3) in m.
 
-    MuJoCo has no batched inverse dynamics, so this is one `mj_inverse` per
-    sample on a private MjData, with the MjData views taken once; the site
-    position is the forward kinematics `mj_inverse` computes on the way (None
-    with ``path=False``, which the simulation's feed-forward uses). It is
-    the torque a reference asks of the robot (for torque-limit checks and
-    recordings), independent of any controller.
+    `model`'s (default the robot's) `mj_inverse` at every sample, computed for all samples at once
+    (`trajsim.sim.batch_inverse`); the site position from the same forward kinematics (None with
+    ``path=False``, which the simulation's feed-forward uses). It is the torque a reference asks
+    of the robot (for torque-limit checks and recordings), independent of any controller.
     """
     model = robot.model if model is None else model
-    data = mujoco.MjData(model)
-    qadr, vadr, site = contiguous_index(robot.qpos_adr), contiguous_index(robot.dof_adr), robot.ee_site_id
-    qpos, qvel, qacc, qfrc, site_xpos = data.qpos, data.qvel, data.qacc, data.qfrc_inverse, data.site_xpos
-    tau = np.empty((q.shape[0], robot.dof))
-    ee = np.empty((q.shape[0], 3)) if path else None
-    for k in range(q.shape[0]):
-        qpos[qadr] = q[k]
-        qvel[vadr] = qd[k]
-        qacc[vadr] = qdd[k]
-        mujoco.mj_inverse(model, data)
-        tau[k] = qfrc[vadr]
-        if ee is not None:
-            ee[k] = site_xpos[site]
-    return tau, ee
+    site = robot.ee_site_id if path else None
+    rows = inverse_rows(model, *_whole_state(model, robot, q, qd, qdd), site=site)
+    return rows.qfrc[:, robot.dof_adr], rows.site_xpos
 
 
 def inverse_and_gravity(
     model: mujoco.MjModel, robot: Robot, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, bool]:
     """(tau, g, at_rest), tau and g (T, dof): `model`'s inverse dynamics along a reference and its
-    gravity g(q) at the reference's angles, in one pass.
+    gravity g(q) at the reference's angles, from the same kinematics.
 
-    After each row's `mj_inverse` the kinematics at q are in place, so g is the Newton-Euler bias
-    at zero velocity on them (`mj_comVel` with qvel = 0, then `mj_rne`): a third of a second
-    `mj_inverse` pass at rest. `at_rest` says whether g is also what `mj_inverse(q, 0, 0)` gives,
-    bit for bit: it adds only M 0 - qfrc_passive - qfrc_constraint, all zero unless the model has
-    a force at rest (a joint spring, gravity compensation) or a row has an active constraint (a
-    joint limit crossed); the caller takes `mj_inverse` at rest where it is False.
+    g is the Newton-Euler bias at zero velocity. `at_rest` says whether g is also what
+    `mj_inverse(q, 0, 0)` gives: that adds M 0 - qfrc_passive - qfrc_constraint, all zero unless
+    the model has a force at rest (a joint spring, gravity compensation) or a row has an active
+    constraint (a joint limit crossed); the caller takes `mj_inverse` at rest where it is False.
     """
-    data = mujoco.MjData(model)
-    qa, da = contiguous_index(robot.qpos_adr), contiguous_index(robot.dof_adr)
-    whole = isinstance(da, slice) and (da.start, da.stop) == (0, model.nv)
-    qpos, qvel, qacc, qfrc = data.qpos, data.qvel, data.qacc, data.qfrc_inverse
-    if isinstance(qa, slice) and isinstance(da, slice):  # views: a row is written in one setitem each
-        qpos, qvel, qacc, qfrc, qa, da = qpos[qa], qvel[da], qacc[da], qfrc[da], slice(None), slice(None)
-    tau, g = np.empty_like(q), np.empty_like(q)
-    bias, rest = np.zeros(model.nv), np.zeros(q.shape[1])
-    inverse, com_vel, rne = mujoco.mj_inverse, mujoco.mj_comVel, mujoco.mj_rne
-    constrained = False
-    for qk, qdk, qddk, tk, gk in zip(q, qd, qdd, tau, g, strict=True):
-        qpos[qa] = qk
-        qvel[da] = qdk
-        qacc[da] = qddk
-        inverse(model, data)
-        tk[:] = qfrc[da]
-        constrained = constrained or data.nefc > 0
-        qvel[da] = rest  # an array: a scalar fill costs numpy more
-        com_vel(model, data)
-        if whole:
-            rne(model, data, 0, gk)
-        else:
-            rne(model, data, 0, bias)
-            gk[:] = bias[contiguous_index(robot.dof_adr)]
-    return tau, g, not (constrained or has_rest_force(model))
+    rows = inverse_rows(model, *_whole_state(model, robot, q, qd, qdd), gravity=True)
+    tau, g = rows.qfrc[:, robot.dof_adr], rows.gravity[:, robot.dof_adr]
+    return tau, g, not (rows.constrained or has_rest_force(model))
+
+
+def _whole_state(
+    model: mujoco.MjModel, robot: Robot, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(qpos (T, nq), qvel, qacc (T, nv)): the robot's rows in `model`'s whole state, any other
+    joint at its reference position and at rest (as a fresh MjData holds it)."""
+    n = q.shape[0]
+    qpos = np.tile(model.qpos0, (n, 1))
+    qvel, qacc = np.zeros((n, model.nv)), np.zeros((n, model.nv))
+    qpos[:, robot.qpos_adr], qvel[:, robot.dof_adr], qacc[:, robot.dof_adr] = q, qd, qdd
+    return qpos, qvel, qacc
 
 
 def has_rest_force(model: mujoco.MjModel) -> bool:

@@ -42,8 +42,7 @@ def torque_grid(traj: PiecewisePolynomial, timestep_s: float) -> np.ndarray:
 def torque_parts(robot: Robot, s: Sample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(A, B, G), each (T, dof) N m, of `s` (see the module docstring).
 
-    `reference_dynamics` loops over samples: MuJoCo has no batched `mj_inverse`, and one pass of
-    a few thousand samples costs milliseconds.
+    Three `reference_dynamics` passes, each all samples at once (`trajsim.sim.batch_inverse`).
     """
     fwd = reference_dynamics(robot, s.q, s.qd, s.qdd, path=False)[0]
     back = reference_dynamics(robot, s.q, -s.qd, s.qdd, path=False)[0]
