@@ -94,18 +94,22 @@ def test_a_shift_of_time_or_angle_and_a_scale_of_the_error() -> None:
     assert a10 == pytest.approx(10.0 * a, rel=1e-6) and f10 == pytest.approx(f, rel=1e-6)
 
 
+@pytest.mark.parametrize("window", [0.5, 1.0])
 @pytest.mark.parametrize("f", [5.0, 10.0, 20.0])
-def test_an_oscillation_damped_beyond_the_fits_range_is_slow_recovery(f: float) -> None:
-    """Damped at 0.4, beyond the fit's 0.3 (a period takes e^(-2 pi 0.4) = 8 % of it), the
-    oscillation is an arm's slow return to its goal, not ringing: (0, None). The same oscillation
-    damped at 0.2 is ringing, read at its damped frequency f sqrt(1 - zeta^2)."""
+def test_an_oscillation_damped_beyond_the_fits_range_is_slow_recovery(f: float, window: float) -> None:
+    """Damped beyond 0.3 (at 0.35 a period takes e^(-2 pi 0.35) = 11 % of it) the oscillation is an
+    arm's slow return to its goal, not ringing: (0, None), from 0.35 to 0.8 (the fit once held to
+    0.3 read part of these as ringing, a 10 Hz mode at 0.6 as 24 Hz). The same oscillation damped
+    at 0.2 is ringing, read at its damped frequency f sqrt(1 - zeta^2)."""
     w = 2 * math.pi * f
+    t = np.arange(0.0, window + DT / 2, DT)
 
     def e(zeta: float) -> np.ndarray:
-        return 1e-3 * np.exp(-zeta * w * T_WIN) * np.cos(w * math.sqrt(1 - zeta**2) * T_WIN)
+        return 1e-3 * np.exp(-zeta * w * t) * np.cos(w * math.sqrt(1 - zeta**2) * t)
 
-    assert _read(e(0.4)) == (0.0, None)
-    amplitude, f_hz = _read(e(0.2))
+    for zeta in (0.35, 0.4, 0.5, 0.6, 0.8):
+        assert _read(e(zeta), t) == (0.0, None), zeta
+    amplitude, f_hz = _read(e(0.2), t)
     assert amplitude == pytest.approx(1e-3, rel=0.05) and f_hz == pytest.approx(f * math.sqrt(0.96), rel=0.01)
 
 

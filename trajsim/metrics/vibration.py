@@ -188,12 +188,17 @@ RING_NOISE_FACTOR = 3.0
 what the fit leaves, a millionth of the window's error span, and `RING_FLOOR_RAD`."""
 RING_FLOOR_RAD = 1e-9
 """Amplitudes below a nanoradian (0.5 nm at 0.5 m) are rounding, not ringing."""
-_ZETA_BOUNDS = (-0.1, 0.3)
-"""Damping ratios the fit may take: from slowly growing (an unstable loop) to one where a second
-swing is still seen (a period takes e^(-2 pi 0.3) = 15 % of it); more damped is slow recovery."""
+RING_MAX_ZETA = 0.3
+"""The most damped oscillation that is ringing: a second swing is still seen (a period takes
+e^(-2 pi 0.3) = 15 % of it); more damped is slow recovery."""
+_ZETA_BOUNDS = (-0.1, 0.95)
+"""Damping ratios the fit may take: from slowly growing (an unstable loop) to nearly critical, so
+that a heavily damped mode is fitted as what it is and then judged (`RING_MAX_ZETA`); held to
+0.3, the fit read part of a mode damped at 0.5 as ringing at 0.3, or a 10 Hz mode damped at 0.6
+as 24 Hz ringing."""
 _EXACT_FIT = 1e-9
 """An RMS residual (of the error scaled to a span of 1) below which a fit is exact."""
-_ZETA_GRID = (0.0, 0.03, 0.1, 0.25)
+_ZETA_GRID = (0.0, 0.03, 0.1, 0.25, 0.5)
 """Damping ratios of the coarse grid the fit starts from."""
 _MAX_NFEV = 25
 """Evaluations of the final fit (its Jacobians' 3 each not counted): from the grid's best point
@@ -415,7 +420,7 @@ def _fit_ringing(tw: np.ndarray, e: np.ndarray) -> tuple[float, float | None, fl
     coef, res = _solve(_ring_basis(tw, *best_x), y)
     noise = float(np.sqrt(np.mean(res**2)) * scale)
     f_hz, zeta = float(best_x[0]), float(best_x[1])
-    if f_hz <= band[0] * (1.0 + _EDGE) or zeta >= _ZETA_BOUNDS[1] * (1.0 - _EDGE):
+    if f_hz <= band[0] * (1.0 + _EDGE) or zeta > RING_MAX_ZETA:
         return 0.0, None, noise
     return float(np.hypot(coef[0], coef[1]) * scale), f_hz, noise
 
@@ -434,8 +439,8 @@ def ringing(t: Any, q_ref: Any, q: Any, end_s: float) -> tuple[float, float | No
     :math:`\sqrt{c_4^2 + c_5^2}`, the oscillation's at the reference's end. Unlike the
     peak-to-peak `residual_vibration`, the slow recovery (an arm's return to its goal, a drift)
     does not count. Frequencies from two periods in the window to a quarter of the sample
-    rate, damping ratios up to 0.3; a fit at the lowest frequency or the highest damping is
-    slow recovery. A joint rings when its amplitude is above the
+    rate, damping ratios up to 0.95; a fit at the lowest frequency or damped beyond 0.3
+    (`RING_MAX_ZETA`) is slow recovery. A joint rings when its amplitude is above the
     noise (`RING_NOISE_FACTOR`); the worst ringing joint gives both numbers, and (0.0, None)
     says no joint rings. One mode: with several, the fit takes the one that explains most of
     the error, and a beat between close modes reads as one decaying mode. None when the log
