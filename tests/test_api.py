@@ -114,16 +114,22 @@ def test_plan_refuses_bad_kinds_and_options_naming_them(call, message) -> None:
     ("kwargs", "message"),
     [
         ({"waypoints": [[0.0, 0.0], [1.0]]}, "`waypoints` must be a rectangular array of numbers: its rows"),
-        ({"waypoints": [["a", 0.0], [1.0, 2.0]]}, "`waypoints` must be a rectangular array of numbers"),
-        ({"waypoints": [[0.0], [{"q": 1}]]}, "`waypoints` must be a rectangular array of numbers"),
+        ({"waypoints": [["a", 0.0], [1.0, 2.0]]}, '`waypoints[0][0]` must be a number, got the string "a"'),
+        ({"waypoints": [[0.0], [{"q": 1}]]}, "`waypoints[1][0]` must be a number, got a table {'q': 1}"),
         ({"waypoints": [[10**400], [1.0]]}, "`waypoints` has a number too large for a float"),
         ({"times": [[0.0], 1.0]}, "`times` must be a rectangular array of numbers: its rows differ"),
-        ({"times": ["0", "one"]}, "`times` must be a rectangular array of numbers: could not convert"),
+        ({"times": ["0", "one"]}, '`times[0]` must be a number, got the string "0"'),
+        ({"times": [0.0, True]}, "`times[1]` must be a number, got the boolean true"),
+        ({"times": np.array(["0", "2"])}, '`times[0]` must be a number, got the string "0"'),
+        ({"times": "0 2"}, '`times` must be numbers, got the string "0 2"'),
         ({"velocities": [[0.0], [0.0, 0.0]]}, "`velocities` must be a rectangular array of numbers: its"),
-        ({"accelerations": [[0.0], None, [0.0]]}, "`accelerations` must be a rectangular array of numbers"),
+        ({"accelerations": [[0.0], None, [0.0]]}, "`accelerations[1]` must be a number, got None"),
+        ({"velocities": [[0.0, 0.0], [0.0, "0"]]}, '`velocities[1][1]` must be a number, got the string "0"'),
+        ({"duration": "1.5"}, 'planner kind \'quintic\': `duration` must be a number, got the string "1.5"'),
         ({"duration": 10**400}, "planner kind 'quintic': `duration` is an integer too large for a float"),
         ({"robot": "planar2", "limits": {"velocity": [1.0, [2.0]]}}, "`limits['velocity']` must be a"),
-        ({"robot": "planar2", "limits": {"jerk": "fast"}}, "`limits['jerk']` must be a rectangular array"),
+        ({"robot": "planar2", "limits": {"jerk": "fast"}}, "`limits['jerk']` must be numbers, got the str"),
+        ({"robot": "planar2", "limits": {"jerk": [1.0, False]}}, "`limits['jerk'][1]` must be a number, got"),
     ],
 )
 def test_plan_names_a_ragged_or_non_numeric_argument(kwargs, message) -> None:
@@ -136,25 +142,65 @@ def test_plan_names_a_ragged_or_non_numeric_argument(kwargs, message) -> None:
         trajsim.plan("quintic", **args)
 
 
-def test_plan_passes_the_planners_own_refusals_on() -> None:
-    with pytest.raises(ValueError, match="`times` must be strictly increasing"):
-        trajsim.plan("quintic", [0.0, 1.0], [0.0, 0.0])
-    with pytest.raises(ValueError, match="`duration` must be a positive number, got 'long'"):
-        trajsim.plan("quintic", [0.0, 1.0], duration="long")
+PANDA_HOME = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+
+
+@pytest.mark.parametrize(
+    ("args", "kwargs", "message"),
+    [
+        (("quintic", [0.0, 1.0], [0.0, 0.0]), {}, "`times` must be strictly increasing"),
+        (("quintic", [0.0, 1.0], [0.0, 2.0]), {"duration": -1.0},
+         "`duration` must be a positive finite number, got -1.0"),
+        (("quintic", [[0.0, 0.0], [1.0, 1.0]], [0.0, 2.0]), {"robot": "planar2", "limits": {"speed": 1.0}},
+         "`limits`: unknown limit 'speed'; known: position_lower"),
+        (("quintic", [0.0, 1.0], [0.0, 2.0]), {"robot": "pandaa"}, "`robot`: unknown robot 'pandaa'"),
+        (("quintic", [[0.0, 0.0], [1.0, 1.0]], [0.0, 2.0]), {"robot": "panda"},
+         "`waypoints` have 2 joints but robot 'panda' has 7"),
+        (("quintic", [PANDA_HOME, [0.0, 0.0, 0.0, 1.8, 0.0, 1.571, 0.785]], [0.0, 2.0]), {"robot": "panda"},
+         "`waypoints[1]`: joint4 = 1.8 is outside its limits [-3.0718, -0.0698]"),
+        (("double_s", [0.0, 1.0]), {}, "`velocity` limits must be finite for double_s"),
+        (("dmp", [0.0, 1.0]), {"demo": [0.0, 1.0]}, "`demo` must be a Trajectory or a Sample, got list"),
+    ],
+)
+def test_plan_raises_planner_error_for_every_bad_input(args, kwargs, message) -> None:
+    """README's Python API says to catch `trajsim.PlannerError`: the task's, the robot's, the
+    limits' and the planner's own refusals are all one, and still a `ValueError` (as they were)."""
+    with pytest.raises(PlannerError, match=re.escape(message)) as info:
+        trajsim.plan(*args, **kwargs)
+    assert isinstance(info.value, ValueError) and "\n" not in str(info.value)
+
+
+def test_without_a_robot_a_joint_is_named_by_its_0_based_index() -> None:
+    """With bare `JointLimits` no names are known: the message must not read as a robot's joint3."""
+    inf = np.full(3, np.inf)
+    box = JointLimits(np.full(3, -1.0), np.full(3, 1.0), inf, inf, inf, inf)
+    said = "`waypoints[1]`: joint index 2 (0-based) = 2.0 is outside its limits [-1.0, 1.0]"
+    with pytest.raises(PlannerError, match=re.escape(said)):
+        trajsim.plan("quintic", [[0.0, 0.0, 0.0], [0.0, 0.0, 2.0]], [0.0, 1.0], limits=box)
+    named = JointLimits(box.position_lower, box.position_upper, inf, inf, inf, inf, names=("a", "b", "c"))
+    with pytest.raises(PlannerError, match=re.escape("`waypoints[1]`: c = 2.0 is outside its limits")):
+        trajsim.plan("quintic", [[0.0, 0.0, 0.0], [0.0, 0.0, 2.0]], [0.0, 1.0], limits=named)
+
+
+def test_modes_refuses_bad_input_as_a_scenario_error() -> None:
+    with pytest.raises(ScenarioError, match=re.escape("trajsim.modes: unknown robot 'pandaa'")):
+        trajsim.modes("pandaa")
+    with pytest.raises(ScenarioError, match=re.escape('trajsim.modes: pose[3]: must be a number, got the')):
+        trajsim.modes("panda", [0.0, -0.785, 0.0, "-2.356", 0.0, 1.571, 0.785])
 
 
 def test_plan_refuses_a_waypoint_outside_the_robots_range_as_a_scenario_does(tmp_path) -> None:
     """The Panda's joint 1 stops at +-2.8973 rad (its robot.toml): a waypoint at 9 rad is refused
     by the API in the words the scenario check uses; on the bound it is planned."""
     home = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
-    said = r"^`waypoints\[1\]`: joint 0 = 9.0 is outside its limits \[-2.8973, 2.8973\]$"
-    with pytest.raises(ValueError, match=said):
+    said = r"^`waypoints\[1\]`: joint1 = 9.0 is outside its limits \[-2.8973, 2.8973\]$"
+    with pytest.raises(PlannerError, match=said):
         trajsim.plan("quintic", [home, [9.0, *home[1:]]], [0.0, 1.0], robot="panda")
     assert trajsim.plan("lspb", [home, [2.8973, *home[1:]]], [0.0, 2.0], robot="panda").duration == 2.0
     scenario = tmp_path / "far.toml"
     scenario.write_text(QUICKSTART.read_text().replace("[0.8, -0.3, 0.4, -1.8, 0.3, 1.9, 0.2]",
                                                        "[9.0, -0.3, 0.4, -1.8, 0.3, 1.9, 0.2]"))  # fmt: skip
-    with pytest.raises(ScenarioError, match=r"joint 0 = 9.0 is outside its limits \[-2.8973, 2.8973\]"):
+    with pytest.raises(ScenarioError, match=r"joint1 = 9.0 is outside its limits \[-2.8973, 2.8973\]"):
         trajsim.run(scenario)
 
 

@@ -16,6 +16,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "trajsim"
 LAYERS: list[tuple[str, ...]] = [
     (
         "errors",
+        "strict_numbers",  # errors' message words for a value that is not a number
         "pieces",
         "trajectory",
         "rotations",
@@ -42,9 +43,9 @@ LAYERS: list[tuple[str, ...]] = [
     ("sweep",),  # trials run on bench's process pool
     ("cli", "__main__"),
 ]
-NO_MUJOCO = ("errors", "pieces", "trajectory", "rotations", "limits", "task", "robot_spec", "planners",
-             "retime", "plant.config", "plant.friction", "controller_config", "metrics", "scenario",
-             "pipeline.plan", "interface", "pipeline.acceptance")  # fmt: skip
+NO_MUJOCO = ("errors", "strict_numbers", "pieces", "trajectory", "rotations", "limits", "task", "robot_spec",
+             "planners", "retime", "plant.config", "plant.friction", "controller_config", "metrics",
+             "scenario", "pipeline.plan", "interface", "pipeline.acceptance")  # fmt: skip
 FORBIDDEN = {
     "sim": ("planners", "ik", "scenario", "pipeline"),
     "plant": ("planners", "ik", "scenario", "pipeline"),

@@ -17,7 +17,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from trajsim.errors import PlannerError, one_line
+from trajsim.errors import PlannerError, ScenarioError, one_line
+from trajsim.strict_numbers import described, first_non_number
 
 if TYPE_CHECKING:
     from trajsim.limits import JointLimits
@@ -70,11 +71,12 @@ def plan(
         or, for online kinds (DMPs), an `OnlineGenerator` (`.rollout(dt)` gives a `Sample`).
 
     Raises:
-        PlannerError: an unknown kind, a Cartesian kind, an option the kind does not take, an
-            option of the wrong type, or an array argument that is ragged, not numbers or too
-            large for a float; the message names it.
-        ValueError: inputs the planner refuses (shapes, times, limits, a waypoint outside the
-            joint range), naming the argument.
+        PlannerError: any bad input, its message naming the argument: an unknown kind, robot
+            or limit, a Cartesian kind, an option the kind does not take or of the wrong type,
+            an array argument that is ragged, too large for a float or holds a string or a
+            boolean, and what the task or the planner refuses (shapes, times, a waypoint
+            outside the joint range, a planner that needs limits given none). A `ValueError`
+            too, so `except ValueError` catches it as before.
 
     Examples:
         >>> import trajsim
@@ -97,7 +99,6 @@ def plan(
         trajsim.errors.PlannerError: planner kind 'quintic' takes no option 'sync'; options: duration
     """
     from trajsim.planners import registry
-    from trajsim.task import JointTask
 
     spec = registry.get(kind)
     if spec.space != "joint":
@@ -108,9 +109,36 @@ def plan(
     try:
         registry.check_options(spec, options, hidden=_NOT_OPTIONS)
     except registry.OptionError as exc:
-        unknown = exc.key not in spec.options  # its message names the kind already
-        raise PlannerError(exc.why if unknown else f"planner kind {kind!r}: `{exc.key}` {exc.why}") from None
+        why = exc.why if exc.unknown else f"planner kind {kind!r}: `{exc.key}` {exc.why}"
+        raise PlannerError(why) from None
+    for key, value in options.items():
+        if isinstance(value, int) and not isinstance(value, bool) and abs(value) > sys.float_info.max:
+            raise PlannerError(f"planner kind {kind!r}: `{key}` is an integer too large for a float")
+    arrays = {"times": times, "velocities": velocities, "accelerations": accelerations}
+    try:  # every refusal of the task, the robot, the limits or the planner: a PlannerError
+        return _planned(spec, waypoints, arrays, robot, limits, demo, shaper, options)
+    except PlannerError:
+        raise
+    except ValueError as exc:  # the task's, the limits' or the factory's own words, naming the argument
+        raise PlannerError(one_line(str(exc))) from None
+
+
+def _planned(
+    spec: Any,
+    waypoints: ArrayLike,
+    arrays: Mapping[str, ArrayLike | None],
+    robot: str | None,
+    limits: Any,
+    demo: Any,
+    shaper: Mapping[str, Any] | None,
+    options: dict[str, Any],
+) -> Trajectory | OnlineGenerator:
+    """`plan` once its kind and options are checked: the task, the limits, the factory's reference."""
+    from trajsim.task import JointTask
+
+    kind = spec.kind
     q = _numbers("waypoints", waypoints)
+    times, velocities, accelerations = (arrays[k] for k in ("times", "velocities", "accelerations"))
     task = JointTask(
         q[:, None] if q.ndim == 1 else q,
         None if times is None else _numbers("times", times),
@@ -121,9 +149,6 @@ def plan(
     if isinstance(limits, Mapping):
         for key, value in limits.items():
             _numbers(f"limits[{key!r}]", value)
-    for key, value in options.items():
-        if isinstance(value, int) and not isinstance(value, bool) and abs(value) > sys.float_info.max:
-            raise PlannerError(f"planner kind {kind!r}: `{key}` is an integer too large for a float")
     joint_limits = _limits(robot, limits, task.dof)
     _check_waypoints(task.waypoints, joint_limits)
     extra = {}
@@ -155,7 +180,13 @@ def _shaped(spec: Any, reference: Any, table: Mapping[str, Any]) -> Trajectory:
 
 def _numbers(name: str, value: Any) -> np.ndarray:
     """`value` as a float array; a ragged, non-numeric or overflowing one is a `PlannerError`
-    naming the argument (numpy's own message names neither it nor the row)."""
+    naming the argument (numpy's own message names neither it nor the row), a string or a
+    boolean one naming its element (numpy would convert "2" and True to numbers)."""
+    if isinstance(value, str | bool):
+        raise PlannerError(f"`{name}` must be numbers, got {described(value)}")
+    found = first_non_number(value)
+    if found is not None:
+        raise PlannerError(f"`{name}{found[0]}` must be a number, got {described(found[1])}")
     try:
         return np.asarray(value, dtype=float)
     except OverflowError:  # a Python integer beyond 1.8e308
@@ -179,7 +210,7 @@ def _demo(demo: Any) -> Sample | None:
     if demo is None or isinstance(demo, Sample):
         return demo
     if not hasattr(demo, "sample") and not hasattr(demo, "rollout"):
-        raise ValueError(f"`demo` must be a Trajectory or a Sample, got {type(demo).__name__}")
+        raise PlannerError(f"`demo` must be a Trajectory or a Sample, got {type(demo).__name__}")
     from trajsim.pipeline.plan import DEMO_RATE_HZ, sample_reference
 
     return sample_reference(demo, DEMO_RATE_HZ)
@@ -192,9 +223,13 @@ def _limits(robot: str | None, limits: Any, dof: int) -> JointLimits:
         joint_limits, where = limits, "`limits`"
     else:
         base = _robot_spec(robot).limits if robot is not None else JointLimits.unlimited(dof)
-        joint_limits, where = (base.with_overrides(limits) if limits else base), f"robot {robot!r}"
+        try:
+            joint_limits = base.with_overrides(limits) if limits else base
+        except ValueError as exc:
+            raise PlannerError(f"`limits`: {exc}") from None
+        where = f"robot {robot!r}"
     if joint_limits.dof != dof:
-        raise ValueError(f"`waypoints` have {dof} joints but {where} has {joint_limits.dof}")
+        raise PlannerError(f"`waypoints` have {dof} joints but {where} has {joint_limits.dof}")
     return joint_limits
 
 
@@ -204,15 +239,18 @@ def _check_waypoints(waypoints: np.ndarray, joint_limits: JointLimits) -> None:
 
     for k, q in enumerate(waypoints):
         try:
-            check_within(q, joint_limits.position_lower, joint_limits.position_upper)
+            check_within(q, joint_limits.position_lower, joint_limits.position_upper, joint_limits.names)
         except ValueError as exc:
-            raise ValueError(f"`waypoints[{k}]`: {exc}") from None
+            raise PlannerError(f"`waypoints[{k}]`: {exc}") from None
 
 
 def _robot_spec(robot: str):
     from trajsim.robot_spec import find_robot
 
-    return find_robot(robot)
+    try:
+        return find_robot(robot)
+    except ValueError as exc:  # an unknown name, or a robot.toml that does not load
+        raise PlannerError(f"`robot`: {exc}") from None
 
 
 def _dynamics(robot: str | None, kind: str) -> Any:
@@ -274,7 +312,9 @@ def modes(
         `.closed_loop` (`.hz`, `.damping_ratio`, `.shapes`, `.real_poles`, `.stable`).
 
     Raises:
-        ValueError: an unknown robot, plant or controller, or a bad pose; the message says which.
+        ScenarioError: an unknown robot, plant or controller, a bad timestep or pose (one
+            holding a string or a boolean among them); named `trajsim.modes`, the message says
+            which, as `trajsim modes` does.
 
     Examples:
         >>> import trajsim
@@ -284,7 +324,14 @@ def modes(
     """
     from trajsim.sim.modes import arm_modes
 
-    return arm_modes(robot, plant, controller, pose, timestep_s=timestep_s)
+    found = None if pose is None else ("", pose) if isinstance(pose, str | bool) else first_non_number(pose)
+    if found is not None:
+        why = f"must be a number, got {described(found[1])}"
+        raise ScenarioError("trajsim.modes", f"pose{found[0]}", why)
+    try:
+        return arm_modes(robot, plant, controller, pose, timestep_s=timestep_s)
+    except ValueError as exc:  # the robot's, the plant's, the controller's or the pose's own words
+        raise ScenarioError("trajsim.modes", None, one_line(str(exc))) from None
 
 
 def load_scenario(source: str | Path | Mapping[str, Any]) -> Scenario:

@@ -33,8 +33,10 @@ class ScenarioError(TrajsimError):
         super().__init__(f"{where}: {message}")
 
 
-class PlannerError(TrajsimError):
-    """A planner cannot be built or cannot produce a trajectory for its task."""
+class PlannerError(TrajsimError, ValueError):
+    """A planner cannot be built or cannot produce a trajectory for its task: `trajsim.plan`'s
+    error for every bad input. A `ValueError` too, as its planners' own refusals were before
+    `plan` named them all this way, so that `except ValueError` still catches them."""
 
 
 def one_line(text: str) -> str:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -41,6 +41,8 @@ class JointLimits:
     acceleration: np.ndarray
     jerk: np.ndarray
     torque: np.ndarray
+    names: tuple[str, ...] = ()
+    """The joints' names (the robot's `joints`), for messages (`joint_label`); empty: unknown."""
 
     def __post_init__(self) -> None:
         lower_shape = np.shape(self.position_lower)
@@ -58,10 +60,17 @@ class JointLimits:
         for name in _SYMMETRIC:
             if np.any(getattr(self, name) <= 0.0):
                 raise ValueError(f"`{name}` limits must be positive, got {getattr(self, name).tolist()}")
+        object.__setattr__(self, "names", tuple(self.names))
+        if self.names and len(self.names) != dof:
+            raise ValueError(f"`names` must name {dof} joints, got {list(self.names)}")
 
     @property
     def dof(self) -> int:
         return int(self.position_lower.shape[0])
+
+    def joint(self, j: int) -> str:
+        """Joint `j` (0-based) as a message names it: its name, else its index (`joint_label`)."""
+        return joint_label(j, self.names)
 
     @classmethod
     def unlimited(cls, dof: int) -> JointLimits:
@@ -92,8 +101,16 @@ class JointLimits:
         return (q >= self.position_lower) & (q <= self.position_upper)
 
 
-def check_within(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
-    """Raise ValueError naming the first joint of configuration `q` outside [lower, upper].
+def joint_label(j: int, names: Sequence[str] = ()) -> str:
+    """Joint `j` (0-based) in a message: its name (`joint4`), as the robot's `joints` and every
+    verdict name it; without names (an API call without a robot) unambiguously its index,
+    `joint index 3 (0-based)`, since robots name their joints from 1."""
+    return names[j] if names else f"joint index {j} (0-based)"
+
+
+def check_within(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, names: Sequence[str] = ()) -> None:
+    """Raise ValueError naming the first joint of configuration `q` outside [lower, upper]
+    (by `names`, the robot's joint names, when given: `joint_label`).
 
     The one rule for every configuration a user gives: a robot's `home` (its sidecar, a
     scenario's `robot.home`, `load_robot(home=)`), a joint task's waypoints and a goal change's
@@ -106,4 +123,4 @@ def check_within(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
     bad = np.flatnonzero(~((q >= lower) & (q <= upper)))  # NaN is outside too
     if bad.size:
         j = int(bad[0])
-        raise ValueError(f"joint {j} = {q[j]} is outside its limits [{lower[j]}, {upper[j]}]")
+        raise ValueError(f"{joint_label(j, names)} = {q[j]} is outside its limits [{lower[j]}, {upper[j]}]")

@@ -168,7 +168,7 @@ def _read_sidecar(sidecar: Path, mjcf: Path | None, default_name: str) -> RobotS
     if mjcf is None:
         mjcf = _resolve_mjcf(sidecar, doc.get("mjcf"), bad)
 
-    limits = _sidecar_limits(sidecar, doc.get("limits"), dof, bad)
+    limits = _sidecar_limits(sidecar, doc.get("limits"), tuple(joints), bad)
     home = _numbers(doc.get("home"), dof, "home", sidecar=sidecar, vector_only=True)
     check_home(home, limits, f"{sidecar}: `home`")
     sources = _sidecar_sources(doc.get("sources"), bad)
@@ -199,9 +199,11 @@ def _read_sidecar(sidecar: Path, mjcf: Path | None, default_name: str) -> RobotS
 
 
 def _sidecar_limits(
-    sidecar: Path, limits_doc: object, dof: int, bad: Callable[[str, str], ValueError]
+    sidecar: Path, limits_doc: object, joints: tuple[str, ...], bad: Callable[[str, str], ValueError]
 ) -> JointLimits:
-    """The sidecar's `[limits]`: exactly `_LIMIT_KEYS`, torque finite (it sets the ctrlrange)."""
+    """The sidecar's `[limits]`: exactly `_LIMIT_KEYS`, torque finite (it sets the ctrlrange);
+    named by `joints`, so that every message about a joint names it as the robot does."""
+    dof = len(joints)
     if not isinstance(limits_doc, dict):
         raise bad("limits", "missing table [limits]")
     missing = [k for k in _LIMIT_KEYS if k not in limits_doc]
@@ -212,7 +214,8 @@ def _sidecar_limits(
             f"{'missing' if missing else 'unknown key'}; [limits] needs exactly {', '.join(_LIMIT_KEYS)}",
         )
     try:
-        limits = JointLimits(**{k: _numbers(limits_doc[k], dof, f"limits.{k}") for k in _LIMIT_KEYS})
+        values = {k: _numbers(limits_doc[k], dof, f"limits.{k}") for k in _LIMIT_KEYS}
+        limits = JointLimits(**values, names=joints)
     except ValueError as exc:
         raise ValueError(f"{sidecar}: {exc}") from exc
     if not np.all(np.isfinite(limits.torque)):
@@ -237,7 +240,7 @@ def check_home(home: np.ndarray, limits: JointLimits, where: str) -> None:
     if home.shape != (limits.dof,) or not np.all(np.isfinite(home)):
         raise ValueError(f"{where}: must be {limits.dof} finite numbers, got {home.tolist()}")
     try:
-        check_within(home, limits.position_lower, limits.position_upper)
+        check_within(home, limits.position_lower, limits.position_upper, limits.names)
     except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from None
 

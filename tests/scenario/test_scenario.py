@@ -10,6 +10,7 @@ import pytest
 from _helpers import ROOT
 
 from trajsim.errors import ScenarioError
+from trajsim.limits import JointLimits
 from trajsim.metrics.vibration import DEFAULT_SETTLE_TOLERANCE_RAD
 from trajsim.scenario.parse import check_against_robot, load_scenario
 
@@ -86,20 +87,29 @@ def test_missing_file_and_binary_garbage(tmp_path: Path) -> None:
         load_scenario(garbage)
 
 
+def _box(lower, upper, names=()) -> JointLimits:
+    """Position limits only (nothing else limited), named or not."""
+    inf = np.full(len(lower), np.inf)
+    return JointLimits(np.asarray(lower, float), np.asarray(upper, float), inf, inf, inf, inf, names=names)
+
+
 def test_robot_checks(tmp_path: Path) -> None:
     s = load_scenario(write(tmp_path, GOOD))
     lower, upper = -np.full(7, 3.0), np.full(7, 3.0)
-    check_against_robot(s, 7, lower, upper)
+    check_against_robot(s, _box(lower, upper))
     with pytest.raises(ScenarioError, match="rows need 6 joint values") as info:
-        check_against_robot(s, 6, lower[:6], upper[:6])
+        check_against_robot(s, _box(lower[:6], upper[:6]))
     assert info.value.field == "task.waypoints"
     with pytest.raises(ScenarioError) as info:
-        check_against_robot(s, 7, lower, np.full(7, 0.5))
+        check_against_robot(s, _box(lower, np.full(7, 0.5)))
     assert info.value.field == "task.waypoints[0]"
     home = GOOD.replace('model = "panda"', 'model = "panda"\nhome = [0, 0, 0, 9, 0, 0, 0]')
-    with pytest.raises(ScenarioError, match=r"joint 3 = 9\.0 is outside") as info:
-        check_against_robot(load_scenario(write(tmp_path, home)), 7, lower, upper)
+    with pytest.raises(ScenarioError, match=r"joint index 3 \(0-based\) = 9\.0 is outside") as info:
+        check_against_robot(load_scenario(write(tmp_path, home)), _box(lower, upper))
     assert info.value.field == "robot.home"
+    names = tuple(f"j{k}" for k in "abcdefg")  # not numbered: a message must take the name, not the index
+    with pytest.raises(ScenarioError, match=r"robot.home: jd = 9\.0 is outside its limits \[-3\.0, 3\.0\]$"):
+        check_against_robot(load_scenario(write(tmp_path, home)), _box(lower, upper, names))
 
 
 def test_demo_file_is_resolved_relative_to_the_scenario(tmp_path: Path) -> None:
@@ -120,7 +130,7 @@ def test_goal_change_size_is_checked_with_the_robot(tmp_path: Path) -> None:
     text = GOOD + '\n[[disturbances]]\nkind = "goal_change"\nstart = 0.5\ngoal = [0.1, 0.2]\n'
     s = load_scenario(write(tmp_path, text))
     with pytest.raises(ScenarioError, match="needs 7 joint values, got 2") as info:
-        check_against_robot(s, 7, -np.full(7, 3.0), np.full(7, 3.0))
+        check_against_robot(s, _box(-np.full(7, 3.0), np.full(7, 3.0)))
     assert info.value.field == "disturbances[0].goal"
 
 

@@ -34,7 +34,7 @@ def scenario_robot_spec(scenario: Scenario) -> RobotSpec:
         spec = find_robot(scenario.robot.model, scenario.base_dir)
     except ValueError as exc:
         raise ScenarioError(str(scenario.path), "robot.model", str(exc)) from None
-    check_against_robot(scenario, spec.dof, spec.limits.position_lower, spec.limits.position_upper)
+    check_against_robot(scenario, spec.limits)
     return spec
 
 

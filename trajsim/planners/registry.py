@@ -24,6 +24,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from trajsim.errors import PlannerError
+from trajsim.strict_numbers import described, first_non_number, is_number
 
 
 @dataclass(frozen=True)
@@ -60,32 +61,51 @@ class PlannerSpec:
 
 
 class OptionError(PlannerError):
-    """A planner option refused by `check_options`: `key` names it, `why` says why."""
+    """A planner option refused by `check_options`: `key` names it (or its element,
+    `acceleration[1]`), `why` says why, `unknown` whether the kind takes no such option."""
 
-    def __init__(self, key: str, why: str) -> None:
+    def __init__(self, key: str, why: str, unknown: bool = False) -> None:
         super().__init__(why)
-        self.key, self.why = key, why
+        self.key, self.why, self.unknown = key, why, unknown
 
 
 def check_options(spec: PlannerSpec, options: Mapping[str, Any], hidden: Collection[str] = ()) -> None:
-    """Refuse an option `spec` does not take, or true/false given for a number or a string and a
-    number for a flag, judged by the factory's default (a bool default is a flag; None, a number or
-    a string is not): the one check of planner options, for scenarios (`scenario.parse`) and
-    `trajsim.plan`. TOML booleans are Python ints, so `duration = true` ran as 1 s. Options a
-    factory takes as **kwargs (the DMPs') are left to it. `hidden`: accepted names not to list.
+    """Refuse an option `spec` does not take, or one of the wrong kind, judged by the factory's
+    default: a bool default is a flag (true or false only), a string default takes a string, and
+    None or a number takes a number or a list of numbers, never a string or a boolean (TOML
+    booleans are Python ints, so `duration = true` ran as 1 s; the factories' `float()` read
+    `duration = "1.5"` as 1.5). The one check of planner options, for scenarios
+    (`scenario.parse`) and `trajsim.plan`. Options a factory takes as **kwargs (the DMPs') are
+    left to it. `hidden`: accepted names not to list.
     """
     parameters = inspect.signature(spec.factory).parameters
     for key, value in options.items():
         if key not in spec.options:
             accepted = ", ".join(sorted(set(spec.options) - set(hidden))) or "none"
-            raise OptionError(key, f"planner kind {spec.kind!r} takes no option {key!r}; options: {accepted}")
+            why = f"planner kind {spec.kind!r} takes no option {key!r}; options: {accepted}"
+            raise OptionError(key, why, unknown=True)
         if key not in parameters:  # taken as **kwargs: the factory checks it
             continue
-        default = parameters[key].default
-        flag = isinstance(default, bool)
-        if flag != isinstance(value, bool):
-            want = "true or false" if flag else "a string" if isinstance(default, str) else "a number"
-            raise OptionError(key, f"must be {want}, got {value!r}")
+        check_kind(key, value, parameters[key].default)
+
+
+def check_kind(key: str, value: Any, default: Any) -> None:
+    """Refuse `value` for option `key` unless it is of the kind `default` is (`check_options`);
+    an `OptionError` naming the option, or its element (`acceleration[1]`) in a list."""
+    if value is None and default is None:  # the API's way of leaving an option at its default
+        return
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise OptionError(key, f"must be true or false, got {described(value)}")
+    elif isinstance(default, str):
+        if not isinstance(value, str):
+            raise OptionError(key, f"must be a string, got {described(value)}")
+    elif isinstance(value, list | tuple):
+        found = first_non_number(value)
+        if found is not None:
+            raise OptionError(f"{key}{found[0]}", f"must be a number, got {described(found[1])}")
+    elif not is_number(value):
+        raise OptionError(key, f"must be a number, got {described(value)}")
 
 
 ENTRY_POINT_GROUP = "trajsim.planners"

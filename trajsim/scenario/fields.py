@@ -12,6 +12,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from trajsim.errors import ScenarioError, one_line
+from trajsim.strict_numbers import described, first_non_number
 
 T = TypeVar("T")
 
@@ -117,14 +118,14 @@ class TableReader:
             if required:
                 raise self.err(key, "is required")
             return None
-        return as_array(self.table[key], ndim, lambda m: self.err(key, m))
+        return as_array(self.table[key], ndim, lambda m, at="": self.err(key + at, m))
 
     def scalar_or_list(self, key: str, default: float, *, nonnegative: bool = True):
         if key not in self.table:
             return default
         value = self.table[key]
         if isinstance(value, list):
-            arr = as_array(value, 1, lambda m: self.err(key, m))
+            arr = as_array(value, 1, lambda m, at="": self.err(key + at, m))
             if nonnegative and np.any(arr < 0):
                 raise self.err(key, f"must not be negative, got {arr.tolist()}")
             return tuple(float(v) for v in arr)
@@ -144,8 +145,13 @@ def _ragged_row(value: Any, ndim: int) -> str:
     return ""
 
 
-def as_array(value: Any, ndim: int, err) -> np.ndarray:
-    """A finite float array of `ndim` dimensions from TOML lists, else `err(message)`."""
+def as_array(value: Any, ndim: int, err: Callable[..., ScenarioError]) -> np.ndarray:
+    """A finite float array of `ndim` dimensions from TOML lists, else `err(message)`, or
+    `err(message, at)` naming the element (`at` = "[1]") that is not a number: a string or a
+    boolean, which numpy would convert (docs/scenarios.md: a number is never either)."""
+    found = first_non_number(value)
+    if found is not None:
+        raise err(f"must be a number, got {described(found[1])}", found[0])
     try:
         arr = np.asarray(value, dtype=float)
     except OverflowError:  # an integer beyond float range (TOML integers are unbounded)

@@ -17,12 +17,13 @@ from trajsim.limits import check_within
 from trajsim.planners import registry
 
 if TYPE_CHECKING:
+    from trajsim.limits import JointLimits
     from trajsim.scenario.parse import Scenario
 
 KIND = "goal_change"
 
 
-def check_goal_changes(scenario: Scenario, dof: int, lower: np.ndarray, upper: np.ndarray) -> None:
+def check_goal_changes(scenario: Scenario, limits: JointLimits) -> None:
     """Each goal change: a joint task's, a goal of the robot's length inside its range, and for a
     planner that can take it: the one it names (an online one), or unnamed, every online one."""
     path = str(scenario.path)
@@ -35,12 +36,12 @@ def check_goal_changes(scenario: Scenario, dof: int, lower: np.ndarray, upper: n
             why = "a Cartesian task's planners go through the IK before the simulation: none can take it"
             raise ScenarioError(path, f"disturbances[{d.index}].kind", why)
         goal = d.params["goal"]
-        if goal.shape != (dof,):
+        if goal.shape != (limits.dof,):
             raise ScenarioError(
-                path, f"disturbances[{d.index}].goal", f"needs {dof} joint values, got {goal.size}"
+                path, f"disturbances[{d.index}].goal", f"needs {limits.dof} joint values, got {goal.size}"
             )
         try:
-            check_within(goal, lower, upper)  # else: into the joint stops
+            check_within(goal, limits.position_lower, limits.position_upper, limits.names)  # else: the stops
         except ValueError as exc:
             raise ScenarioError(path, f"disturbances[{d.index}].goal", str(exc)) from None
         label = d.params.get("planner")

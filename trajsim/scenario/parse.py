@@ -20,7 +20,7 @@ from trajsim.errors import PlannerError, ScenarioError
 from trajsim.ik.bounds import BOUND_KINDS as IK_BOUNDS
 from trajsim.ik.config import IKConfig
 from trajsim.interface.accept import ACCEPTED, ERRORS
-from trajsim.limits import KINDS, check_within
+from trajsim.limits import KINDS, JointLimits, check_within
 from trajsim.metrics.catalog import BY_KEY, METRIC_KEYS, VIOLATION_FIELDS, lookup  # noqa: F401 (sweep.db reads VIOLATION_FIELDS here)
 from trajsim.metrics.vibration import DEFAULT_SETTLE_TOLERANCE_RAD
 from trajsim.planners import registry
@@ -466,7 +466,7 @@ def _planner_limits(r: TableReader) -> str | dict[str, Any] | None:
     out: dict[str, Any] = {}
     for key, v in value.items():
         if isinstance(v, list):
-            arr = as_array(v, 1, lambda m, k=key: sub.err(k, m))
+            arr = as_array(v, 1, lambda m, at="", k=key: sub.err(k + at, m))
         else:
             arr = np.asarray(sub.number(key))
         if np.any(arr <= 0):
@@ -548,30 +548,31 @@ def _expect(r: TableReader, planners: tuple[PlannerConfig, ...], space: str) -> 
     return tuple(out)
 
 
-def check_against_robot(scenario: Scenario, dof: int, lower: np.ndarray, upper: np.ndarray) -> None:
-    """Check what needs the robot: waypoint length; home, waypoints and goal changes in the joint range."""
+def check_against_robot(scenario: Scenario, limits: JointLimits) -> None:
+    """Check what needs the robot (its `limits`, whose `names` name the joints in messages):
+    waypoint length; home, waypoints and goal changes in the joint range."""
     path = str(scenario.path)
-    _check_home(path, scenario.robot.home, dof, lower, upper)
-    _check_lengths(path, scenario, dof)
-    check_goal_changes(scenario, dof, lower, upper)
+    _check_home(path, scenario.robot.home, limits)
+    _check_lengths(path, scenario, limits.dof)
+    check_goal_changes(scenario, limits)
     if scenario.task.space == "joint":
-        _check_joint_task(path, scenario.task, scenario.robot.home, dof, lower, upper)
+        _check_joint_task(path, scenario.task, scenario.robot.home, limits)
 
 
-def _outside(path: str, field_name: str, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+def _outside(path: str, field_name: str, q: np.ndarray, limits: JointLimits) -> None:
     """Refuse a configuration with a joint outside its limits (`check_within`: bounds allowed)."""
     try:
-        check_within(q, lower, upper)
+        check_within(q, limits.position_lower, limits.position_upper, limits.names)
     except ValueError as exc:
         raise ScenarioError(path, field_name, str(exc)) from None
 
 
-def _check_home(path: str, home: np.ndarray | None, dof: int, lower: np.ndarray, upper: np.ndarray) -> None:
+def _check_home(path: str, home: np.ndarray | None, limits: JointLimits) -> None:
     if home is None:
         return
-    if home.shape != (dof,):
-        raise ScenarioError(path, "robot.home", f"needs {dof} joint values, got {home.shape[0]}")
-    _outside(path, "robot.home", home, lower, upper)
+    if home.shape != (limits.dof,):
+        raise ScenarioError(path, "robot.home", f"needs {limits.dof} joint values, got {home.shape[0]}")
+    _outside(path, "robot.home", home, limits)
 
 
 def _check_lengths(path: str, scenario: Scenario, dof: int) -> None:
@@ -589,21 +590,20 @@ def _check_lengths(path: str, scenario: Scenario, dof: int) -> None:
                 raise ScenarioError(path, f"{p.field}.limits.{key}", message)
 
 
-def _check_joint_task(
-    path: str, task: TaskConfig, home: np.ndarray | None, dof: int, lower: np.ndarray, upper: np.ndarray
-) -> None:
+def _check_joint_task(path: str, task: TaskConfig, home: np.ndarray | None, limits: JointLimits) -> None:
     """A joint task's rows: the robot's length, starting at home, inside the range; its demo's joints."""
+    dof = limits.dof
     if task.waypoints.shape[1] != dof:
         n = task.waypoints.shape[1]
         raise ScenarioError(path, "task.waypoints", f"rows need {dof} joint values for this robot, got {n}")
     if home is not None and not np.allclose(home, task.waypoints[0], rtol=0.0, atol=1e-9):
         j = int(np.argmax(np.abs(home - task.waypoints[0])))
         message = (
-            f"a joint task starts at its first waypoint, but joint {j} is {home[j]} here and "
+            f"a joint task starts at its first waypoint, but {limits.joint(j)} is {home[j]} here and "
             f"{task.waypoints[0, j]} in task.waypoints[0] (home is the IK's start in Cartesian tasks)"
         )
         raise ScenarioError(path, "robot.home", message)
     for i, row in enumerate(task.waypoints):
-        _outside(path, f"task.waypoints[{i}]", row, lower, upper)
+        _outside(path, f"task.waypoints[{i}]", row, limits)
     if isinstance(task.demo, Sample) and task.demo.dof != dof:
         raise ScenarioError(path, "task.demo", f"has {task.demo.dof} joints, the robot {dof}")

@@ -98,9 +98,9 @@ def torque_speed_factor(robot: Robot, s: Sample, torque_nm: np.ndarray) -> float
     over = np.abs(g) > L
     if np.any(over):
         i, j = np.argwhere(over)[0]
-        joint = int(np.nonzero(limited)[0][j])
+        joint = robot.spec.joint_names[int(np.nonzero(limited)[0][j])]
         raise PlannerError(
-            f"joint {joint} needs {g[i, j]:.6g} N m at rest at t = {s.t[i]:.6g} s (gravity), above its "
+            f"{joint} needs {g[i, j]:.6g} N m at rest at t = {s.t[i]:.6g} s (gravity), above its "
             f"torque limit {L[j]:.6g} N m: no time scaling meets it"
         )
     speed = min(float(np.min(_smallest_positive_root(a, b, g - L))),

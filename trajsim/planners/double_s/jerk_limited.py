@@ -155,7 +155,7 @@ def _validated(task: JointTask, limits: JointLimits, sync: str, duration: float 
     if over.any():
         i, j = np.argwhere(over)[0]
         raise ValueError(
-            f"`velocities` row {i} joint {j} is {vel[i, j]} rad/s, above the "
+            f"`velocities` row {i}: {limits.joint(j)} is {vel[i, j]} rad/s, above the "
             f"velocity limit {vmax[j]} rad/s: no profile exists"
         )
     return vel, vmax, amax, jmax
@@ -268,7 +268,7 @@ def _check_range(wp: np.ndarray, vel: np.ndarray, x: np.ndarray, c: np.ndarray, 
     if out.any():
         j = int(np.argmax(out))
         raise PlannerError(
-            f"double_s leaves the joint range of joint {j}: reaches [{lo[j]:.6g}, {hi[j]:.6g}] rad, "
+            f"double_s leaves the joint range of {limits.joint(j)}: reaches [{lo[j]:.6g}, {hi[j]:.6g}] rad, "
             f"limits [{lower[j]:.6g}, {upper[j]:.6g}] rad"
         )
 
