@@ -281,7 +281,7 @@ def test_load_by_relative_path_and_home_override(tmp_path):
     np.testing.assert_array_equal(robot.home_data().qpos[robot.qpos_adr], home)
     key = robot.model.key("home").id
     np.testing.assert_array_equal(robot.model.key_qpos[key, robot.qpos_adr], home)
-    with pytest.raises(ValueError, match=r"`home`: joint 1 = 4\.0 is outside its limits"):
+    with pytest.raises(ValueError, match=r"`home`: joint2 = 4\.0 is outside its limits"):
         load_robot("planar2", home=[0.0, 4.0])
 
 
@@ -327,7 +327,7 @@ def test_missing_file_and_missing_sidecar(tmp_path):
         ("velocity = 5.0", "velocity = -5.0", r"`velocity` limits must be positive"),
         ("velocity = 5.0\n", "", r"`limits\.velocity`: missing"),
         ('ee_site = "ee"', "ee_site = 3", r"`ee_site`: must be a site name"),
-        ("home = [0.0, 0.0]", "home = [0.0, 3.2]", r"`home`: joint 1 = 3\.2 is outside its limits"),
+        ("home = [0.0, 0.0]", "home = [0.0, 3.2]", r"`home`: joint2 = 3\.2 is outside its limits"),
         ("home = [0.0, 0.0]", "home = [0.0]", r"`home`: must be 2 numbers"),
         ('joints = ["joint1", "joint2"]', 'joints = ["joint1", "joint1"]', r"`joints`: names must be unique"),
         ('mjcf = "planar2.xml"', 'mjcf = "missing.xml"', r"`mjcf`: file .*missing\.xml does not exist"),

@@ -269,7 +269,7 @@ def test_a_home_on_its_limit_is_accepted_everywhere_and_one_beyond_refused_alike
     assert load_scenario_robot(load_scenario(on)).home[1] == upper  # what `run` loads
 
     beyond = float(np.nextafter(upper, 4.0))
-    words = f"joint 1 = {beyond!r} is outside its limits [{-upper!r}, {upper!r}]"
+    words = f"joint2 = {beyond!r} is outside its limits [{-upper!r}, {upper!r}]"
     with pytest.raises(ValueError, match=re.escape(words)):
         find_robot(str(_planar2_sidecar(tmp_path / "off", f"[0.0, {beyond!r}]")))
     with pytest.raises(ValueError, match=re.escape(words)):
@@ -309,14 +309,15 @@ def test_planner_options_are_checked_by_one_function(tmp_path, capsys):
     }
     assert readers == {"planners/registry.py:check_options"}
     with pytest.raises(
-        PlannerError, match=r"^planner kind 'quintic': `duration` must be a number, got True$"
+        PlannerError, match=r"^planner kind 'quintic': `duration` must be a number, got the boolean true$"
     ):
         api.plan("quintic", [0.0, 1.0], duration=True)
     path = tmp_path / "s.toml"
     path.write_text(VALID.format(kind="computed_torque", gain="") + "duration = true\n")
     assert main(["validate", str(path)]) == 2
     line = capsys.readouterr().err.strip()
-    assert line == f"trajsim: error: {path}: planners[0] (quintic).duration: must be a number, got True"
+    said = "planners[0] (quintic).duration: must be a number, got the boolean true"
+    assert line == f"trajsim: error: {path}: {said}"
 
 
 def test_sweep_is_parsed_with_the_scenario_and_again_only_from_a_database():

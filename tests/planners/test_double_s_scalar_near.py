@@ -273,7 +273,7 @@ def test_a_reversal_past_the_joint_limit_is_still_caught():
     lim = JointLimits(np.array([-1.0, -1.0]), np.array([1.0, 1.0]), vmax, amax, jmax, np.full(2, np.inf))
     q0, q1 = np.array([-0.99, 0.0]), np.array([0.5, 0.5])
     task = JointTask(np.stack([q0, q1]), velocities=np.stack([np.array([-1.5, 0.0]), np.zeros(2)]))
-    with pytest.raises(PlannerError, match="joint range of joint 0"):
+    with pytest.raises(PlannerError, match=r"joint range of joint index 0 \(0-based\)"):
         double_s(task, lim)
     # the same motion from further inside reverses within the range: accepted, exact range inside
     task = JointTask(np.stack([q0 + 0.5, q1]), velocities=task.velocities)

@@ -252,7 +252,7 @@ def test_a_joint_task_that_starts_away_from_home_is_refused(tmp_path: Path) -> N
     path = tmp_path / "s.toml"
     path.write_text(VALID.replace("home = [0.0, 0.0]", "home = [0.0, 0.3]"))
     code, lines = answer(["validate", str(path)])
-    why = "a joint task starts at its first waypoint, but joint 1 is 0.3 here and 0.0 in task.waypoints[0]"
+    why = "a joint task starts at its first waypoint, but joint2 is 0.3 here and 0.0 in task.waypoints[0]"
     assert code == 2 and len(lines) == 1 and f"{path}: robot.home: {why}" in lines[0], lines
 
 
@@ -265,7 +265,7 @@ NAMES_ONLY_THE_MODEL_KNOWS = {
                      "disturbances[0].body: 'tool' is not a body of planar2"),
     "task site": (CARTESIAN.format(site="eee"), "task.site: 'eee' is not a site of planar2; it has "),
     "goal outside the range": (GOAL_CHANGE.format(goal="[30.0, 0.0]"),
-                               "disturbances[0].goal: joint 0 = 30.0 is outside its limits"),
+                               "disturbances[0].goal: joint1 = 30.0 is outside its limits"),
 }  # fmt: skip
 
 
@@ -402,7 +402,7 @@ WHAT_VALIDATE_NOW_SAYS = {
     "a planner's run too long": (VALID.replace('kind = "quintic"', 'kind = "quintic"\nduration = 1e5'),
                                  "planners[0] (quintic): runs 100000 s (duration, delay and settle)"),
     "true for a number": (VALID.replace('kind = "quintic"', 'kind = "quintic"\nduration = true'),
-                          "planners[0] (quintic).duration: must be a number, got True"),
+                          "planners[0] (quintic).duration: must be a number, got the boolean true"),
     "a number for a flag": (VALID.replace('kind = "quintic"', 'kind = "bspline"\nname = "quintic"\n'
                                           'rest_ends = 1'),
                             "planners[0] (quintic).rest_ends: must be true or false, got 1"),
@@ -519,3 +519,133 @@ def test_a_seed_that_is_not_a_whole_number_from_0_is_refused_as_written(tmp_path
     path.write_text(VALID.replace("seed = 1", f"seed = {seed}"))
     said = f"trajsim: error: {path}: seed: must be a whole number >= 0, got {seed}"
     assert answer(["validate", str(path)]) == (2, [said])
+
+
+EVERY_NUMBER_LIST = """
+name = "every list of numbers"
+
+[robot]
+model = "planar2"
+home = [0.0, 0.0]
+
+[sim]
+timestep = 0.002
+settle = 0.02
+
+[controller]
+kind = "pid_feedforward"
+kp = [400.0, 300.0]
+kd = [40.0, 30.0]
+ki = [1.0, 1.0]
+
+[task]
+space = "joint"
+waypoints = [[0.0, 0.0], [0.3, 0.2]]
+times = [0.0, 0.1]
+velocities = [[0.0, 0.0], [0.0, 0.0]]
+accelerations = [[0.0, 0.0], [0.0, 0.0]]
+
+[plant]
+coulomb = [0.1, 0.1]
+viscous = [0.1, 0.1]
+
+[sweep]
+trials = 2
+payload = { body = "link2", mass = [0.1, 0.2] }
+
+[[planners]]
+kind = "quintic"
+
+[[planners]]
+kind = "lspb"
+name = "trapezoid"
+acceleration = [150.0, 150.0]
+limits = { velocity = [10.0, 10.0], acceleration = [50.0, 50.0], jerk = [1e3, 1e3], torque = [100.0, 100.0] }
+shaper = { kind = "moving_average", frequency_hz = [20.0, 30.0] }
+
+[[planners]]
+kind = "dmp"
+demo_from = "quintic"
+
+[[disturbances]]
+kind = "push"
+body = "link2"
+force = [0.0, 1.0, 0.0]
+torque = [0.0, 0.0, 0.0]
+start = 0.05
+duration = 0.01
+
+[[disturbances]]
+kind = "payload"
+body = "link2"
+mass = 0.1
+offset = [0.0, 0.0, 0.0]
+
+[[disturbances]]
+kind = "goal_change"
+start = 0.05
+goal = [0.2, 0.1]
+planner = "dmp"
+"""
+"""A scenario with every list of numbers a scenario can hold (docs/scenarios.md's tables)."""
+
+
+def _number_leaves(doc: dict[str, Any]) -> list[tuple]:
+    """The path of every number inside a list of `doc` (`("task", "waypoints", 1, 0)`)."""
+    return [
+        p for p in paths_of(doc) if isinstance(p[-1], int) and type(parent_of(doc, p)[p[-1]]) in (int, float)
+    ]
+
+
+def _list_of(leaf: tuple) -> tuple:
+    """The path of the list a leaf is in: up to its last key (`("task", "waypoints")`)."""
+    return leaf[: max(i for i, k in enumerate(leaf) if isinstance(k, str)) + 1]
+
+
+NUMBER_LEAVES = _number_leaves(tomllib.loads(EVERY_NUMBER_LIST))
+LISTED_WHOLE = ("plant", "sweep", "shaper")
+"""Tables whose own checks print the whole list rather than name its element."""
+
+
+def test_the_every_number_list_scenario_is_valid_and_covers_each_kind_of_list(tmp_path: Path) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(EVERY_NUMBER_LIST)
+    assert answer(["validate", str(path)])[0] == 0
+    lists = {_list_of(p) for p in NUMBER_LEAVES}
+    # home, 3 gains, 4 task arrays, 2 plant, 1 sweep, 1 option, 4 limits, 1 shaper, 4 disturbances
+    assert len(lists) == 21, sorted(map(str, lists))
+
+
+def _field(path: tuple) -> str:
+    """The dotted name a message gives the list at `path` (a key, or a row of a table array)."""
+    out = ""
+    for k in path:
+        out += f"[{k}]" if isinstance(k, int) else (f".{k}" if out else k)
+    return out
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    leaf=st.sampled_from(NUMBER_LEAVES),
+    bad=st.one_of(
+        st.booleans(),
+        st.floats(allow_nan=False, allow_infinity=False).map(repr),
+        st.integers(-5, 5).map(str),
+        st.text(st.characters(max_codepoint=0xFFFF, exclude_categories=("Cs",)), max_size=4),  # JSON = TOML
+    ),
+)
+def test_a_string_or_boolean_in_any_list_of_numbers_is_refused_naming_it(leaf: tuple, bad: Any) -> None:
+    """`times = ["0", "2"]`, `[false, true]` and their like were converted by numpy and run."""
+    doc = tomllib.loads(EVERY_NUMBER_LIST)
+    parent_of(doc, leaf)[leaf[-1]] = bad
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "s.toml"
+        path.write_text(toml_dumps(doc))
+        code, lines = answer(["validate", str(path)])
+    check_one_line(code, lines, path, "validate")
+    field = _list_of(leaf)
+    line = lines[0].replace("planners[1] (trapezoid)", "planners[1]")  # an option's name has its label
+    assert f"{path}: {_field(field)}" in line and "must be" in line, (leaf, lines)
+    if not any(k in leaf for k in LISTED_WHOLE):  # read as an array: the element itself is named
+        element = "".join(f"[{k}]" for k in leaf[len(field):])
+        assert f"{path}: {_field(field)}{element}: must be a number, got the " in line, (leaf, lines)

@@ -58,7 +58,7 @@ def test_gravity_beyond_the_limit_is_a_planner_error_and_speedup_can_be_refused(
     lim = robot.limits
     traj = quintic(JointTask(np.array([[0.0, 0.0], [0.2, 0.1]]), times=np.array([0.0, 2.0])), lim)
     # horizontal arm: gravity is m g (l/2) + m g (3 l / 2) = 2 g = 19.6 N m at the shoulder
-    with pytest.raises(PlannerError, match=r"joint 0 needs .* at rest"):
+    with pytest.raises(PlannerError, match=r"^joint1 needs .* at rest"):
         torque_retime(robot, traj, np.array([10.0, 20.0]), 1e-3)
     with pytest.raises(PlannerError, match="no joint has a finite torque limit"):
         torque_retime(robot, traj, np.full(2, np.inf), 1e-3)
