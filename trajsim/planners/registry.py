@@ -41,6 +41,8 @@ class PlannerSpec:
         needs_times: True when the task must give `times`.
         requires: the pip extra that provides it, if optional.
         package: the distribution that provides it ("trajsim" for the built-in kinds).
+        options_from: for a factory that takes its options as **kwargs, the function it passes
+            them to, whose keyword defaults `check_options` judges them by.
     """
 
     kind: str
@@ -52,6 +54,7 @@ class PlannerSpec:
     needs_times: bool = False
     requires: str | None = None
     package: str = "trajsim"
+    options_from: Callable[..., Any] | None = None
 
     @property
     def shapeable(self) -> bool:
@@ -76,16 +79,18 @@ def check_options(spec: PlannerSpec, options: Mapping[str, Any], hidden: Collect
     booleans are Python ints, so `duration = true` ran as 1 s; the factories' `float()` read
     `duration = "1.5"` as 1.5). The one check of planner options, for scenarios
     (`scenario.parse`) and `trajsim.plan`. Options a factory takes as **kwargs (the DMPs') are
-    left to it. `hidden`: accepted names not to list.
+    judged by the defaults of the function it passes them to (`options_from`), else left to it.
+    `hidden`: accepted names not to list.
     """
-    parameters = inspect.signature(spec.factory).parameters
+    parameters = dict(inspect.signature(spec.options_from).parameters) if spec.options_from else {}
+    parameters.update(inspect.signature(spec.factory).parameters)
     for key, value in options.items():
         if key not in spec.options:
             accepted = ", ".join(sorted(set(spec.options) - set(hidden))) or "none"
             why = f"planner kind {spec.kind!r} takes no option {key!r}; options: {accepted}"
             raise OptionError(key, why, unknown=True)
-        if key not in parameters:  # taken as **kwargs: the factory checks it
-            continue
+        if key not in parameters or parameters[key].kind == inspect.Parameter.VAR_KEYWORD:
+            continue  # taken as **kwargs with no `options_from` default: the factory checks it
         check_kind(key, value, parameters[key].default)
 
 
@@ -127,8 +132,9 @@ def register(
     online: bool = False,
     needs_times: bool = False,
     requires: str | None = None,
+    options_from: Callable[..., Any] | None = None,
 ) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
-    """Decorator: register `factory` under `kind`."""
+    """Decorator: register `factory` under `kind` (the arguments: `PlannerSpec`'s)."""
     if space not in ("joint", "cartesian"):
         raise ValueError(f"`space` must be 'joint' or 'cartesian', got {space!r}")
 
@@ -136,7 +142,8 @@ def register(
         if kind in _REGISTRY:
             raise ValueError(f"planner kind {kind!r} is registered twice")
         _REGISTRY[kind] = PlannerSpec(
-            kind, factory, space, frozenset(options), summary, online, needs_times, requires
+            kind, factory, space, frozenset(options), summary, online, needs_times, requires,
+            options_from=options_from,
         )
         return factory
 

@@ -218,8 +218,10 @@ class CartesianDMP:
 SCENARIO_OPTIONS = (*(o for o in DMP_OPTIONS if not o.startswith("phase_stop")), "demo_from")
 
 
+# Its options go on to `JointDMP.fit` (by `CartesianDMP.fit`), whose defaults judge their kinds.
 @register("cartesian_dmp", space="cartesian", options=SCENARIO_OPTIONS, online=True,
-          summary="Cartesian DMP: 3 position DMPs + unit-quaternion DMP on one phase")  # fmt: skip
+          summary="Cartesian DMP: 3 position DMPs + unit-quaternion DMP on one phase",
+          options_from=JointDMP.fit)  # fmt: skip
 def cartesian_dmp(task: CartesianTask, limits: JointLimits, **options: Any) -> CartesianDMP:
     """Factory: a `CartesianDMP` fitted to `task.demo_times`, `task.demo_poses`."""
     del limits

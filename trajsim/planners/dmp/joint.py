@@ -350,6 +350,7 @@ class JointDMP:
     options=(*DMP_OPTIONS, "max_delay_s", "phase_stop_tau_s", "demo_from"),
     online=True,
     summary="discrete DMP learned from task.demo (or demo_from); online goal change, phase stop",
+    options_from=JointDMP.fit,
 )
 def dmp(task: JointTask, limits: JointLimits, **options: Any) -> JointDMP:
     """Factory: a `JointDMP` fitted to `task.demo`, starting at its start and ending at its goal."""
