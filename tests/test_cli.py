@@ -155,6 +155,29 @@ def test_list_shows_planners_robots_and_scenarios(capsys) -> None:
 def test_every_shipped_scenario_validates(capsys) -> None:
     paths = [str(p) for p in sorted((ROOT / "scenarios").glob("*.toml"))]
     assert main(["validate", *paths]) == 0, capsys.readouterr().err
+    by_file = capsys.readouterr().out
+    assert main(["validate", str(ROOT / "scenarios")]) == 0  # the folder: each of its files, as bench's
+    assert capsys.readouterr().out == by_file
+
+
+def test_validate_of_a_folder_lists_each_bad_file_on_one_line_and_exits_2(tmp_path, capsys) -> None:
+    """As `bench scenarios/` does: a folder is its *.toml files (sorted), other files are not read."""
+    good = (ROOT / "scenarios" / "quickstart.toml").read_text()
+    (tmp_path / "a_good.toml").write_text(good)
+    (tmp_path / "b_bad.toml").write_text(good.replace("times = [0.0, 2.0]", 'times = [0.0, "2"]'))
+    (tmp_path / "c_bad.toml").write_text(good.replace("kp = 400.0", "kp = [400.0, true]"))
+    (tmp_path / "notes.txt").write_text("not a scenario")
+    (tmp_path / "empty").mkdir()
+    assert main(["validate", str(tmp_path), str(tmp_path / "empty")]) == 2
+    out, err = capsys.readouterr()
+    name = "Quickstart: Panda point to point with cubic, quintic, septic and LSPB"
+    assert out.splitlines() == [f"ok  {tmp_path / 'a_good.toml'}: {name} (4 planners)"]
+    assert err.splitlines() == [
+        f'trajsim: error: {tmp_path / "b_bad.toml"}: task.times[1]: must be a number, got the string "2"',
+        f"trajsim: error: {tmp_path / 'c_bad.toml'}: controller.kp[1]: must be a number, got the boolean "
+        "true",
+        f"trajsim: error: {tmp_path / 'empty'}: no scenario files (*.toml) in this folder",
+    ]
 
 
 @pytest.mark.parametrize("rate", ["inf", "nan", "0", "-5"])

@@ -392,28 +392,41 @@ def _plan_cartesian(scenario, label: str, rate_hz: float, out: Path, spec, force
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from trajsim.pipeline.validate import validate
-    from trajsim.scenario.parse import load_scenario
+    from trajsim.scenario.files import find_scenarios
 
     bad = refused = 0
-    for path in args.scenarios:
-        try:
-            scenario = load_scenario(path)
-            # with [sweep]: what `sweep` would refuse
-            planned = validate(scenario, sweep=bool(scenario.sweep))
-            problems = _strict(scenario, planned) if args.strict else []
-        except TrajsimError as exc:
-            _err(str(exc))
+    for name in args.scenarios:
+        files = find_scenarios([name])  # a folder: its *.toml, as `bench` runs them
+        if not files:
+            _err(str(ScenarioError(name, None, "no scenario files (*.toml) in this folder")))
             bad += 1
-            continue
-        for problem in problems:
-            print(f"refused  {path}: {problem}", file=sys.stderr)
-        refused += bool(problems)
-        state = "refused" if problems else "ok"
-        print(f"{state:<3s} {path}: {scenario.name} ({len(scenario.planners)} planners)")
+        for path in files:
+            verdict = _validate_one(path, args.strict)
+            bad += verdict is None
+            refused += verdict is False
     if bad:
         return ExitCode.BAD_INPUT
     return ExitCode.FAILED if refused else ExitCode.OK
+
+
+def _validate_one(path: Path, strict: bool) -> bool | None:
+    """Validate one scenario file, printing its line: True ok, False refused (`--strict`), None bad."""
+    from trajsim.pipeline.validate import validate
+    from trajsim.scenario.parse import load_scenario
+
+    try:
+        scenario = load_scenario(path)
+        # with [sweep]: what `sweep` would refuse
+        planned = validate(scenario, sweep=bool(scenario.sweep))
+        problems = _strict(scenario, planned) if strict else []
+    except TrajsimError as exc:
+        _err(str(exc))
+        return None
+    for problem in problems:
+        print(f"refused  {path}: {problem}", file=sys.stderr)
+    state = "refused" if problems else "ok"
+    print(f"{state:<3s} {path}: {scenario.name} ({len(scenario.planners)} planners)")
+    return not problems
 
 
 def _strict(scenario, planned: dict) -> list[str]:
@@ -738,8 +751,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write trial K of the sweep in --out as a scenario, DIR/trial_K.toml")
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("validate", help="check scenario files without simulating")
-    p.add_argument("scenarios", nargs="+", metavar="SCENARIO")
+    p = sub.add_parser("validate", help="check scenario files (or folders of them) without simulating")
+    p.add_argument("scenarios", nargs="+", metavar="SCENARIO|DIR", help="scenario files, folders of *.toml")
     p.add_argument("--strict", action="store_true",
                    help="also refuse (exit 1) what `plan` would refuse: limits and the robot's acceptance")
     p.set_defaults(func=cmd_validate)

@@ -22,22 +22,12 @@ from trajsim.bench.pool import Worker, run_tasks, set_headless_gl
 from trajsim.errors import ExitCode, ScenarioError, TrajsimError, one_line
 from trajsim.report import clean, write_json
 from trajsim.results import Status
+from trajsim.scenario.files import find_scenarios
 
 if TYPE_CHECKING:  # for hints only: the workers import these where they use them
     from trajsim.results import ScenarioResult
     from trajsim.scenario.parse import Scenario
     from trajsim.sim.robot import Robot
-
-
-def find_scenarios(paths: Sequence[str]) -> list[Path]:
-    """Scenario files named directly or found (*.toml) in the named folders, in order."""
-    found: list[Path] = []
-    for p in map(Path, paths):
-        if p.is_dir():
-            found += sorted(p.glob("*.toml"))
-        else:
-            found.append(p)
-    return found
 
 
 def bench_one(
