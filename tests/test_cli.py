@@ -469,6 +469,8 @@ def test_run_wide_prints_every_column_and_holding_expectations_say_so(tmp_path: 
     assert main(["run", str(path), "--wide", "--planner", "quintic"]) == 0
     wide = capsys.readouterr().out
     assert "  2 expectations hold" in wide.splitlines() and "not shown" not in wide
+    assert main(["run", str(path), "--planner", "cubic"]) == 0
+    assert "  1 expectation holds" in capsys.readouterr().out.splitlines()  # not "1 expectation hold"
     headers = _header(wide)
     shown = [c.header for c in COLUMNS if c.header in headers]
     assert {"overshoot rad", "energy J", "plan ms", "isj ref", "settle final s", "steps/s"} <= set(shown)
@@ -561,3 +563,22 @@ def test_a_bad_command_line_is_one_line_naming_the_command(capsys, argv: list[st
         raise SystemExit(2)
     assert stop.value.code == 2
     assert capsys.readouterr().err.splitlines() == [said]
+
+
+def test_list_planners_says_what_a_cli_user_can_do_not_which_python_function_to_call(capsys) -> None:
+    """bspline's line ended "see bspline_fit": a function of its module, nothing a CLI user has.
+    No summary may name a callable of its factory's module other than a planner kind or option."""
+    import importlib
+
+    from trajsim.planners import registry
+
+    assert main(["list", "planners"]) == 0
+    listed = capsys.readouterr().out
+    kinds = set(registry.known())
+    for spec in registry.specs():
+        module = importlib.import_module(spec.factory.__module__)
+        words = set(re.findall(r"[A-Za-z_]\w*", spec.summary)) - kinds - set(spec.options)
+        assert not [w for w in words if callable(getattr(module, w, None))], (spec.kind, spec.summary)
+        assert spec.summary in listed
+    bspline = next(line for line in listed.splitlines() if line.startswith("bspline "))
+    assert "control_points or smoothing set how near" in bspline

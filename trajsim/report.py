@@ -225,7 +225,7 @@ def format_table(result: ScenarioResult, width: int | None = TERMINAL_WIDTH, exp
     for failure in result.failed_expectations:
         out.append(f"  FAILED expectation {failure}")
     if expectations and not result.failed_expectations:
-        out.append(f"  {expectation_count(expectations)} hold")
+        out.append(f"  {expectation_count(expectations)} {'holds' if expectations == 1 else 'hold'}")
     shown_nulls = {c.missing for i, c in enumerate(columns) if any(r[i] == c.missing != "" for r in texts)}
     out += legend(columns, width or TERMINAL_WIDTH, shown_nulls)
     if left_out:

@@ -191,7 +191,8 @@ def bspline_fit(
 @register(
     "bspline",
     options=("degree", "smoothing", "control_points", "rest_ends"),
-    summary="B-spline approximation (inexact fit), at rest on the end waypoints by default; see bspline_fit",
+    summary="B-spline approximation: near, not through, the interior waypoints (control_points or smoothing "
+    "set how near), at rest on the end waypoints by default",
     needs_times=True,
 )
 def bspline(
