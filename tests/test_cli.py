@@ -155,6 +155,29 @@ def test_list_shows_planners_robots_and_scenarios(capsys) -> None:
 def test_every_shipped_scenario_validates(capsys) -> None:
     paths = [str(p) for p in sorted((ROOT / "scenarios").glob("*.toml"))]
     assert main(["validate", *paths]) == 0, capsys.readouterr().err
+    by_file = capsys.readouterr().out
+    assert main(["validate", str(ROOT / "scenarios")]) == 0  # the folder: each of its files, as bench's
+    assert capsys.readouterr().out == by_file
+
+
+def test_validate_of_a_folder_lists_each_bad_file_on_one_line_and_exits_2(tmp_path, capsys) -> None:
+    """As `bench scenarios/` does: a folder is its *.toml files (sorted), other files are not read."""
+    good = (ROOT / "scenarios" / "quickstart.toml").read_text()
+    (tmp_path / "a_good.toml").write_text(good)
+    (tmp_path / "b_bad.toml").write_text(good.replace("times = [0.0, 2.0]", 'times = [0.0, "2"]'))
+    (tmp_path / "c_bad.toml").write_text(good.replace("kp = 400.0", "kp = [400.0, true]"))
+    (tmp_path / "notes.txt").write_text("not a scenario")
+    (tmp_path / "empty").mkdir()
+    assert main(["validate", str(tmp_path), str(tmp_path / "empty")]) == 2
+    out, err = capsys.readouterr()
+    name = "Quickstart: Panda point to point with cubic, quintic, septic and LSPB"
+    assert out.splitlines() == [f"ok  {tmp_path / 'a_good.toml'}: {name} (4 planners)"]
+    assert err.splitlines() == [
+        f'trajsim: error: {tmp_path / "b_bad.toml"}: task.times[1]: must be a number, got the string "2"',
+        f"trajsim: error: {tmp_path / 'c_bad.toml'}: controller.kp[1]: must be a number, got the boolean "
+        "true",
+        f"trajsim: error: {tmp_path / 'empty'}: no scenario files (*.toml) in this folder",
+    ]
 
 
 @pytest.mark.parametrize("rate", ["inf", "nan", "0", "-5"])
@@ -446,6 +469,8 @@ def test_run_wide_prints_every_column_and_holding_expectations_say_so(tmp_path: 
     assert main(["run", str(path), "--wide", "--planner", "quintic"]) == 0
     wide = capsys.readouterr().out
     assert "  2 expectations hold" in wide.splitlines() and "not shown" not in wide
+    assert main(["run", str(path), "--planner", "cubic"]) == 0
+    assert "  1 expectation holds" in capsys.readouterr().out.splitlines()  # not "1 expectation hold"
     headers = _header(wide)
     shown = [c.header for c in COLUMNS if c.header in headers]
     assert {"overshoot rad", "energy J", "plan ms", "isj ref", "settle final s", "steps/s"} <= set(shown)
@@ -538,3 +563,22 @@ def test_a_bad_command_line_is_one_line_naming_the_command(capsys, argv: list[st
         raise SystemExit(2)
     assert stop.value.code == 2
     assert capsys.readouterr().err.splitlines() == [said]
+
+
+def test_list_planners_says_what_a_cli_user_can_do_not_which_python_function_to_call(capsys) -> None:
+    """bspline's line ended "see bspline_fit": a function of its module, nothing a CLI user has.
+    No summary may name a callable of its factory's module other than a planner kind or option."""
+    import importlib
+
+    from trajsim.planners import registry
+
+    assert main(["list", "planners"]) == 0
+    listed = capsys.readouterr().out
+    kinds = set(registry.known())
+    for spec in registry.specs():
+        module = importlib.import_module(spec.factory.__module__)
+        words = set(re.findall(r"[A-Za-z_]\w*", spec.summary)) - kinds - set(spec.options)
+        assert not [w for w in words if callable(getattr(module, w, None))], (spec.kind, spec.summary)
+        assert spec.summary in listed
+    bspline = next(line for line in listed.splitlines() if line.startswith("bspline "))
+    assert "control_points or smoothing set how near" in bspline
