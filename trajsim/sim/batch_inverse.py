@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-CHUNK = 4096
+CHUNK = 8192
 """Samples computed together: the arrays of a chunk stay in cache and a long run's memory bounded."""
 _HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
 
