@@ -6,9 +6,9 @@ front from the seed) and the encoder's quantisation. The noise's share of the co
 shifted by -n and a feed-forward by -K_d n_qd, is known before the run, so it is folded into one
 control row per step ahead (`command_rows`); per step only what depends on the state is left: the
 quantisation of the sensed angle, Gaz et al.'s friction of the motor velocity, the step and its
-log. On the realistic Panda this loop takes about 1.8x a bare Python `mj_step` loop of the same
-model, and a whole servo run (with the feed-forward's inverse dynamics ahead, one `mj_inverse` per
-sample) about 2.6x (benchmarks/bench_sim.py, `plant_servo`). What is left per step is numpy's
+log. On the realistic Panda a whole servo run, the feed-forward's inverse dynamics ahead
+included (`trajsim.sim.batch_inverse`, about 2.5 us a sample), takes 1.8-2.0x a bare Python
+`mj_step` loop of the same model (benchmarks/bench_sim.py, `plant_servo`). What is left per step is numpy's
 per-call cost on 7-element arrays (~0.6 us a ufunc: six for the rounding, five for the friction)
 and the log's row copies; the same arithmetic on Python floats measured slower in the loop.
 """
