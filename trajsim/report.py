@@ -59,7 +59,8 @@ def _columns() -> tuple[Column, ...]:
             out += [Column("ref over", None, better=None, help=OVER_HELP[0]),
                     Column("sim over", None, better=None, help=OVER_HELP[1])]  # fmt: skip
     # The robot's verdict is not a metric (a verdict, in the JSON beside `metrics`): a column of its own.
-    help_ = "the robot's verdict on the reference: accepted, or its error, joint and time"
+    help_ = ("the robot's verdict on the reference: accepts, or rejects "
+             "(its error, joint and time under the table)")
     return (*out, Column(ROBOT_HEADER, None, better=None, help=help_))
 
 
@@ -69,6 +70,10 @@ TERMINAL_WIDTH = 120
 """Characters the terminal table fits in, leaving out `drop`-ranked columns as needed."""
 WIDE = None
 """`format_table`'s width for every column whatever the terminal (`trajsim run --wide`)."""
+BELOW = ("sim over", "ref over")
+"""Columns the terminal table moves below itself, one line per planner that has a value, in this
+order, when leaving out every `drop`-ranked column is not enough to fit: their text is the
+widest (a violation per kind) and too much to leave out."""
 
 
 def clean(value: Any) -> Any:
@@ -136,11 +141,15 @@ def violation_summary(metrics: Metrics | None, which: str) -> str:
     return " ".join(parts) or "-"
 
 
-def acceptance_cell(verdict: Any) -> str:
+def acceptance_cell(verdict: Any, short: bool = False) -> str:
     """The verdict in a few characters: "accepted", or the error without libfranka's
-    `joint_motion_generator_` prefix, with the joint and time ("" when not checked)."""
+    `joint_motion_generator_` prefix, with the joint and time ("" when not checked). `short`
+    (the terminal's): "accepts" or "rejects", the rejection's whole reason being the line
+    under the table (`format_table`)."""
     if verdict is None:
         return ""
+    if short:
+        return "accepts" if verdict.accepted else "rejects"
     if verdict.accepted:
         return "accepted"
     name = verdict.result.removeprefix("joint_motion_generator_")
@@ -148,7 +157,7 @@ def acceptance_cell(verdict: Any) -> str:
 
 
 def _cells(
-    result: ScenarioResult, columns: Sequence[Column]
+    result: ScenarioResult, columns: Sequence[Column], terminal: bool = False
 ) -> tuple[list[str], list[list[str]], list[list[Any]]]:
     labels = list(result.planners)
     texts, values = [], []
@@ -157,7 +166,7 @@ def _cells(
         row_t, row_v = [], []
         for col in columns:
             if col.header == ROBOT_HEADER:
-                row_t.append(acceptance_cell(r.acceptance))
+                row_t.append(acceptance_cell(r.acceptance, short=terminal))
                 row_v.append(None)
                 continue
             if col.key is None:
@@ -179,25 +188,34 @@ def _used(result: ScenarioResult) -> list[Column]:
     return [c for i, c in enumerate(COLUMNS) if any(row[i] for row in texts)] if texts else list(COLUMNS)
 
 
-def _terminal_columns(result: ScenarioResult, width: int | None) -> tuple[list[Column], list[Column]]:
-    """(shown, left out): the terminal columns with values, the highest `drop` left out first
-    until the table fits `width` characters (two between columns); `width` None (`WIDE`): every
-    column with values, the Markdown-only ones included."""
+def _terminal_columns(
+    result: ScenarioResult, width: int | None
+) -> tuple[list[Column], list[Column], list[Column]]:
+    """(shown, left out, below): the terminal columns with values, the highest `drop` left out
+    first until the table fits `width` characters (two between columns), then the `BELOW` ones
+    moved under it; `width` None (`WIDE`): every column with values, the Markdown-only ones
+    included."""
     if width is None:
-        return _used(result), []
+        return _used(result), [], []
     shown = [c for c in _used(result) if c.terminal]
-    labels, texts, _ = _cells(result, shown)
+    labels, texts, _ = _cells(result, shown, terminal=True)
     widths = {c.header: max(len(c.header), *(len(row[i]) for row in texts)) for i, c in enumerate(shown)}
     statuses = [r.status for r in result.planners.values()]
     fixed = max(len("planner"), *map(len, labels)) + 2 + max(len("status"), *map(len, statuses))
     left_out: list[Column] = []
+    below: list[Column] = []
+    movable = [c for header in BELOW for c in shown if c.header == header]
     while fixed + sum(widths[c.header] + 2 for c in shown) > width:
         worst = max(shown, key=lambda c: c.drop)
         if worst.drop == 0:
-            break
+            if not movable:
+                break
+            worst = movable.pop(0)
+            below.append(worst)
+        else:
+            left_out.append(worst)
         shown.remove(worst)
-        left_out.append(worst)
-    return shown, left_out
+    return shown, left_out, below
 
 
 def format_table(result: ScenarioResult, width: int | None = TERMINAL_WIDTH, expectations: int = 0) -> str:
@@ -207,8 +225,9 @@ def format_table(result: ScenarioResult, width: int | None = TERMINAL_WIDTH, exp
     for the line saying they hold."""
     if not result.planners:  # interrupted before the first planner finished
         return f"{result.scenario} — robot {result.robot}\n  no planner finished"
-    columns, left_out = _terminal_columns(result, width)
-    labels, texts, _ = _cells(result, columns)
+    columns, left_out, below = _terminal_columns(result, width)
+    labels, texts, _ = _cells(result, columns, terminal=True)
+    _, below_texts, _ = _cells(result, below, terminal=True)
     headers = ["planner", "status", *(c.header for c in columns)]
     rows = [[label, result.planners[label].status, *row] for label, row in zip(labels, texts, strict=True)]
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
@@ -217,17 +236,22 @@ def format_table(result: ScenarioResult, width: int | None = TERMINAL_WIDTH, exp
     )
     out = [f"{result.scenario} — robot {result.robot}", line(headers), line(["-" * w for w in widths])]
     out += [line(r) for r in rows]
-    for label, r in result.planners.items():
+    wrap = lambda text: textwrap.wrap(text, width or len(text), initial_indent="  ",  # noqa: E731
+                                      subsequent_indent="    ", break_on_hyphens=False)
+    for label, r, moved in zip(labels, result.planners.values(), below_texts, strict=True):
+        said = [f"{c.header} {text}" for c, text in zip(below, moved, strict=True) if text not in ("", "-")]
+        if said:
+            out += wrap(f"{label}: {'; '.join(said)}")
         if r.error:
-            out.append(f"  {label}: {r.error}")
+            out += wrap(f"{label}: {r.error}")
         if r.acceptance is not None and not r.acceptance.accepted:
-            out.append(f"  {label}: robot rejects: {r.acceptance.describe()}")
+            out += wrap(f"{label}: robot rejects: {r.acceptance.describe()}")
     for failure in result.failed_expectations:
         out.append(f"  FAILED expectation {failure}")
     if expectations and not result.failed_expectations:
         out.append(f"  {expectation_count(expectations)} hold")
     shown_nulls = {c.missing for i, c in enumerate(columns) if any(r[i] == c.missing != "" for r in texts)}
-    out += legend(columns, width or TERMINAL_WIDTH, shown_nulls)
+    out += legend([*columns, *below], width or TERMINAL_WIDTH, shown_nulls)
     if left_out:
         names = ", ".join(c.header for c in sorted(left_out, key=lambda c: COLUMNS.index(c)))
         text = f"not shown at {width} columns: {names} (in --json, --wide and the Markdown table)"
