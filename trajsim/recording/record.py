@@ -67,8 +67,10 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import signal
 import subprocess
 import sys
+import threading
 import uuid
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
@@ -478,6 +480,42 @@ def recording_problem(path: Path) -> str | None:
     return None
 
 
+class _Terminated(Exception):
+    """SIGTERM arrived while `trajsim view --web` served (`_serve_until_stopped`)."""
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise _Terminated
+
+
+def _serve_until_stopped(command: list[str], env: dict[str, str]) -> int:
+    """Run the web viewer's server `command` until it exits or trajsim is stopped, and never
+    leave it behind: it runs in a process group of its own (so a terminal's Ctrl-C reaches
+    trajsim alone), stopped with that group however trajsim stops. Ctrl-C is how the user is
+    told to stop it, so it is a normal end (0, "stopped the viewer"); SIGTERM ends trajsim
+    as SIGTERM does (143) once the server is gone, where without its handler Python would die
+    at once and leave the server running under init."""
+    from trajsim.recording.viewer import stop_group
+
+    process = subprocess.Popen(command, env=env, start_new_session=True)
+    main = threading.current_thread() is threading.main_thread()  # signal handlers live there only
+    previous = signal.signal(signal.SIGTERM, _raise_terminated) if main else None
+    try:
+        return process.wait()
+    except KeyboardInterrupt:
+        stop_group(process)
+        print("stopped the viewer", flush=True)
+        return 0
+    except _Terminated:
+        stop_group(process)
+        return 128 + signal.SIGTERM
+    finally:
+        if process.returncode is None:  # anything else that ended the wait
+            stop_group(process)
+        if main:
+            signal.signal(signal.SIGTERM, previous)
+
+
 def view(path: str | Path, web: bool = False) -> int:
     """Open the recording in the Rerun viewer; returns the viewer's exit code.
 
@@ -503,7 +541,10 @@ def view(path: str | Path, web: bool = False) -> int:
         # Every interface: rerun 0.47's `--serve-web` binds 127.0.0.1 unless told (`--bind`).
         command = [str(rerun_cli()), "--serve-web", "--bind", "0.0.0.0", "--web-viewer-port", str(port),
                    "--port", str(grpc), str(path)]  # fmt: skip
-        return subprocess.run(command, check=False, env={**os.environ, "CI": "1"}).returncode
+        # The CLI's own INFO lines (telemetry, loading, a second URL) are quiet unless asked for:
+        # rerun logs at RUST_LOG's level, "info" by default.
+        env = {"RUST_LOG": "warn", **os.environ, "CI": "1"}
+        return _serve_until_stopped(command, env)
     if not has_display():
         # Refused, not a message and exit 0: a command asked to open a window did not open one.
         raise ValueError(f"{path}: no display to open the Rerun viewer on (DISPLAY and WAYLAND_DISPLAY are "

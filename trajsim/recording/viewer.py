@@ -129,13 +129,20 @@ def serve_web(path: str | Path, timeout_s: float = 30.0) -> Iterator[str]:
         _wait_for_port(web, monotonic() + timeout_s, process)
         yield f"http://127.0.0.1:{web}/?url={quote(f'rerun+http://127.0.0.1:{grpc}/relay', safe='')}"
     finally:
+        stop_group(process)
+
+
+def stop_group(process: subprocess.Popen, grace_s: float = 10.0) -> None:
+    """Stop `process`, started in a process group of its own (`start_new_session`), with the
+    whole group: SIGTERM, then SIGKILL if it has not exited `grace_s` later; reaped either way."""
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(process.pid, signal.SIGTERM)
+    try:
+        process.wait(timeout=grace_s)
+    except subprocess.TimeoutExpired:
         with contextlib.suppress(ProcessLookupError):
-            os.killpg(process.pid, signal.SIGTERM)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
             os.killpg(process.pid, signal.SIGKILL)
-            process.wait()
+        process.wait()
 
 
 @dataclass
