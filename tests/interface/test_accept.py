@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from trajsim.interface.accept import ACCEPTED, check_command, check_torque, cycle_times
+from trajsim.interface.accept import (
+    ACCEPTED,
+    check_command,
+    check_reference_limits,
+    check_torque,
+    cycle_times,
+)
 from trajsim.robot_spec import find_robot
 
 PANDA = find_robot("panda")
@@ -162,3 +168,46 @@ def test_torque_rate_rule() -> None:
 def test_cycle_times_reach_the_end_in_whole_cycles() -> None:
     t = cycle_times(0.0105, 1000.0)
     assert t.size == 12 and t[-1] == 0.0105 and np.allclose(np.diff(t[:-1]), 1e-3)
+
+
+def test_a_verdict_is_the_first_cycle_over_a_limit_and_says_the_worst_and_how_many() -> None:
+    """A 10 % torque-rate step at 10 ms, a 60 % one at 15 ms: the robot stops at the first, the
+    message also names the second, the worst, and the two cycles over the limit."""
+    profile = PANDA.interfaces["fer"]
+    tau = np.outer(np.arange(30) * 0.9, np.ones(7))
+    tau[10:, 3] += 0.2  # 1.1 N m in one cycle: 1100 N m/s against 1000
+    tau[15:, 1] += 0.7  # 1.6 N m: 1600 N m/s
+    verdict = check_torque(tau, profile, NAMES)
+    assert (verdict.joint, verdict.time_s, verdict.breaches) == ("joint4", 0.01, 2)
+    worst = verdict.worst
+    assert (worst.joint, worst.quantity, worst.time_s) == ("joint2", "torque_rate", 0.015)
+    assert worst.limit == 1000.0
+    assert worst.value == pytest.approx(1600.0) and worst.ratio == pytest.approx(0.6)
+    said = "; 2 cycles over a limit, the worst joint2 torque_rate 1600 against 1000 (+60%) at t = 0.0150 s"
+    assert said in verdict.describe()
+
+
+def test_a_reference_over_its_limits_is_refused_for_its_worst_sample() -> None:
+    """Grazing joint 1's velocity limit by 0.02 % at 0.1 s, joint 2's 38 % over for 5 samples
+    from 0.4 s, joint 3's acceleration 20 % over at 0.6 s: the refusal quotes joint 2 (the
+    largest excess relative to its limit), the 7 samples over a limit and the first's time."""
+    t = np.arange(101) * 0.01
+    q, qd, qdd, qddd = (np.zeros((101, 3)) for _ in range(4))
+    qd[10, 0] = 2.1755
+    qd[40:45, 1] = -3.0
+    qdd[60, 2] = 18.0
+    limits = {"velocity": np.full(3, 2.175), "acceleration": np.full(3, 15.0), "jerk": np.full(3, np.inf)}
+    breach = check_reference_limits(t, (q, qd, qdd, qddd), np.full(3, -3.0), np.full(3, 3.0), limits,
+                                    ("a", "b", "c"))  # fmt: skip
+    assert (breach.joint, breach.quantity, breach.time_s, breach.value, breach.limit) == (
+        "b", "velocity", 0.4, -3.0, -2.175)
+    assert breach.ratio == pytest.approx(3.0 / 2.175 - 1.0)
+    assert (breach.samples, breach.first_time_s) == (7, 0.1)
+    assert breach.describe() == ("b velocity -3 rad/s beyond the limit -2.175 rad/s (by 0.825, +37.9%) "
+                                 "at t = 0.4000 s, the worst of 7 samples beyond a limit, the first at "
+                                 "t = 0.1000 s")  # fmt: skip
+    qd[40:45, 1] = 0.0
+    qdd[60, 2] = 0.0
+    alone = check_reference_limits(t, (q, qd, qdd, qddd), np.full(3, -3.0), np.full(3, 3.0), limits,
+                                   ("a", "b", "c"))  # fmt: skip
+    assert (alone.joint, alone.samples) == ("a", 1) and "worst of" not in alone.describe()

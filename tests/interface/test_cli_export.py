@@ -109,7 +109,8 @@ def test_validate_strict_passes_what_plan_writes(tmp_path: Path, capsys) -> None
 
 def test_a_planner_with_limits_interface_plans_as_the_interface_checks(tmp_path: Path, capsys) -> None:
     """On the FR3 profile a time-optimal double-S planned on the robot's (FER) limits uses joint 1's
-    7500 rad/s^3 and is refused at the FR3's 5000; with `limits = "interface"` it plans on the
+    7500 rad/s^3 and joint 6's 20 rad/s^2 and is refused at the FR3's 5000 and 10, for the worst
+    (the acceleration, 100 % over); with `limits = "interface"` it plans on the
     profile's limits (the FR3's where it checks a quantity), touches 5000 and passes `--strict`."""
     from trajsim.pipeline.validate import validate
     from trajsim.scenario import load_scenario
@@ -120,7 +121,10 @@ def test_a_planner_with_limits_interface_plans_as_the_interface_checks(tmp_path:
     path = scenario(tmp_path, 'interface = "fr3"', both)
     out = tmp_path / "o.csv"
     assert main(["plan", str(path), "--planner", "on_robot", "--out", str(out)]) == 1
-    assert "refused: on_robot: joint1 jerk 7500 rad/s^3 beyond the limit 5000" in one_line(capsys)
+    said = one_line(capsys)
+    worst = "refused: on_robot: joint6 acceleration 20 rad/s^2 beyond the limit 10 rad/s^2 (by 10, +100%)"
+    assert worst in said
+    assert re.search(r"the worst of \d+ samples beyond a limit, the first at t = 0\.0000 s", said), said
     assert main(["plan", str(path), "--planner", "on_interface", "--out", str(out)]) == 0
     capsys.readouterr()
     planned = validate(load_scenario(path), only=["on_interface"])["on_interface"]

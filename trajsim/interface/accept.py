@@ -67,6 +67,9 @@ class Verdict:
         samples: control cycles checked.
         note: what else the verdict needs said (a rate limiter's command that never came to
             rest, so the motion was ended moving), else None.
+        breaches: control cycles with any value over a limit (0 when accepted).
+        worst: the largest excess over them, relative to its limit (the first is where the
+            robot stops; the worst is how far off the command is), else None.
     """
 
     result: str
@@ -77,6 +80,8 @@ class Verdict:
     limit: float | None = None
     samples: int = 0
     note: str | None = None
+    breaches: int = 0
+    worst: LimitBreach | None = None
 
     @property
     def accepted(self) -> bool:
@@ -89,11 +94,16 @@ class Verdict:
         }  # fmt: skip
 
     def describe(self) -> str:
-        """One line: `accepted`, or the error, joint, value against limit and time."""
+        """One line: `accepted`, or the error, joint, value against limit and time, and when
+        more than one cycle is over a limit how many and the worst."""
         if self.accepted:
             return ACCEPTED
         text = (f"{self.result} ({self.joint} {self.quantity} {self.value:.6g} against {self.limit:.6g} "
                 f"at t = {self.time_s:.4f} s)")  # fmt: skip
+        if self.breaches > 1 and self.worst is not None:
+            w = self.worst
+            text += (f"; {self.breaches} cycles over a limit, the worst {w.joint} {w.quantity} {w.value:.6g} "
+                     f"against {w.limit:.6g} ({w.percent}) at t = {w.time_s:.4f} s")  # fmt: skip
         return text if self.note is None else f"{text}: {self.note}"
 
 
@@ -208,53 +218,81 @@ def check_torque(tau: np.ndarray, profile: InterfaceProfile, joint_names: tuple[
 
 def _first(checks, errors: dict[str, str], joint_names: tuple[str, ...], samples: int) -> Verdict:
     """The earliest violation over `checks` (quantity, values (T, dof), times (T,), lower, upper);
-    at one time the first check listed wins (position before velocity before ...)."""
+    at one time the first check listed wins (position before velocity before ...). With it, the
+    cycles over any limit and the worst excess relative to its limit (`worst_breach`)."""
     best: tuple[float, int, Verdict] | None = None
+    worst: tuple[float, LimitBreach] | None = None
+    over_times = []
     for order, (quantity, values, times, lower, upper) in enumerate(checks):
         lower = np.broadcast_to(lower, values.shape)
         upper = np.broadcast_to(upper, values.shape)
-        slack = ROUNDING * np.maximum(np.abs(np.where(np.isfinite(upper), upper, 0.0)),
-                                      np.abs(np.where(np.isfinite(lower), lower, 0.0))) + 1e-12  # fmt: skip
+        finite_lower = np.abs(np.where(np.isfinite(lower), lower, 0.0))
+        finite_upper = np.abs(np.where(np.isfinite(upper), upper, 0.0))
+        bound = np.maximum(finite_upper, finite_lower)
+        slack = ROUNDING * bound + 1e-12
         over = (values > upper + slack) | (values < lower - slack)
         rows = np.flatnonzero(over.any(axis=1))
         if rows.size == 0:
             continue
+        over_times.append(np.asarray(times)[rows])
+        name = "velocity" if quantity == "ignore" else quantity
         row = int(rows[0])
         joint = int(np.flatnonzero(over[row])[0])
         value = float(values[row, joint])
         limit = float(upper[row, joint] if value > upper[row, joint] else lower[row, joint])
-        verdict = Verdict(
-            errors[quantity],
-            joint_names[joint],
-            float(times[row]),
-            "velocity" if quantity == "ignore" else quantity,
-            value,
-            limit,
-            samples,
-        )
+        verdict = Verdict(errors[quantity], joint_names[joint], float(times[row]), name, value, limit,
+                          samples)  # fmt: skip
         key = (float(times[row]), order)
         if best is None or key < best[:2]:
             best = (*key, verdict)
-    return best[2] if best is not None else Verdict(ACCEPTED, samples=samples)
+        # The worst: the excess over the bound broken, over the bound's size (the metrics' worst_ratio).
+        excess = np.where(over, np.maximum(values - upper, lower - values), 0.0)
+        ratio = excess / np.where(bound > 0.0, bound, 1.0)
+        r, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        if worst is None or ratio[r, j] > worst[0]:
+            v = float(values[r, j])
+            lim = float(upper[r, j] if v > upper[r, j] else lower[r, j])
+            worst = (float(ratio[r, j]), LimitBreach(name, joint_names[j], float(times[r]), v, lim,
+                                                     float(ratio[r, j])))  # fmt: skip
+    if best is None:
+        return Verdict(ACCEPTED, samples=samples)
+    breaches = int(np.unique(np.concatenate(over_times)).size)
+    return replace(best[2], breaches=breaches, worst=worst[1])
 
 
 @dataclass(frozen=True)
 class LimitBreach:
-    """The first sample of a reference beyond its robot's limits (`check_reference_limits`)."""
+    """A sample beyond a limit: the worst of a reference's (`check_reference_limits`) or of a
+    command's (`Verdict.worst`).
+
+    Attributes:
+        ratio: its excess over the limit's size (the metrics' `worst_ratio`: 0.441 is 44.1 %).
+        samples: samples with any value beyond a limit, this the worst of them.
+        first_time_s: when the first of them is (s).
+    """
 
     quantity: str
     joint: str
     time_s: float
     value: float
     limit: float
+    ratio: float = 0.0
+    samples: int = 1
+    first_time_s: float | None = None
+
+    @property
+    def percent(self) -> str:
+        return f"+{100 * self.ratio:.3g}%"
 
     def describe(self) -> str:
         u = unit(self.quantity)
-        excess = (
-            abs(self.value) - abs(self.limit) if self.quantity != "position" else abs(self.value - self.limit)
-        )
-        over = f"{self.value:.6g} {u} beyond the limit {self.limit:.6g} {u} (by {excess:.3g})"
-        return f"{self.joint} {self.quantity} {over} at t = {self.time_s:.4f} s"
+        excess = abs(self.value - self.limit)
+        over = f"{self.value:.6g} {u} beyond the limit {self.limit:.6g} {u} (by {excess:.3g}, {self.percent})"
+        text = f"{self.joint} {self.quantity} {over} at t = {self.time_s:.4f} s"
+        if self.samples > 1:
+            first = "" if self.first_time_s is None else f", the first at t = {self.first_time_s:.4f} s"
+            text += f", the worst of {self.samples} samples beyond a limit{first}"
+        return text
 
 
 def check_reference_limits(
@@ -265,9 +303,11 @@ def check_reference_limits(
     magnitudes: dict[str, np.ndarray],
     joint_names: tuple[str, ...],
 ) -> LimitBreach | None:
-    """The earliest sample at which the reference (q, qd, qdd, qddd at times `t`) leaves the
-    position range or exceeds a velocity, acceleration or jerk magnitude, with `ROUNDING`'s
-    slack; None when it stays within them all."""
+    """The worst sample (the largest excess relative to its limit) at which the reference (q,
+    qd, qdd, qddd at times `t`) leaves the position range or exceeds a velocity, acceleration or
+    jerk magnitude, with `ROUNDING`'s slack, and how many samples do, and the first; None when
+    it stays within them all. The worst, not the first: a reference that grazes a limit early
+    and breaks it by 40 % later is refused for the 40 %, as the metrics' `worst_ratio` says."""
     q, qd, qdd, qddd = derivatives
     checks = [("position", q, t, lower, upper)]
     for quantity, values in (("velocity", qd), ("acceleration", qdd), ("jerk", qddd)):
@@ -275,4 +315,4 @@ def check_reference_limits(
     verdict = _first(checks, {k: k for k in magnitudes | {"position": 0}}, joint_names, len(t))
     if verdict.accepted:
         return None
-    return LimitBreach(verdict.quantity, verdict.joint, verdict.time_s, verdict.value, verdict.limit)
+    return replace(verdict.worst, samples=verdict.breaches, first_time_s=verdict.time_s)
