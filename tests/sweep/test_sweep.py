@@ -665,6 +665,7 @@ def test_replay_needs_no_scenario_and_a_run_without_one_is_one_line(serial, tmp_
 
 
 def test_summary_fits_the_terminal_and_escapes_labels(serial, monkeypatch, capsys) -> None:
+    from trajsim.sweep.db import METRIC_NAMES
     from trajsim.sweep.stats import SUMMARY_METRICS, summary_table
 
     db_path = serial[1]
@@ -678,7 +679,10 @@ def test_summary_fits_the_terminal_and_escapes_labels(serial, monkeypatch, capsy
         m = stats[planner]["metrics"]["tracking_rms_rad"]
         cells = [f"{m[k]:.3g}" for k in ("median", "p95", "worst")] + [str(m["worst_trial"])]
         assert any(line.split() == [planner, *cells] for line in table)
-    assert all(key in table for key in SUMMARY_METRICS)
+    # named as [expect] and --tolerance name them, not by their database columns
+    assert [line for line in table if line in set(map(METRIC_NAMES.get, SUMMARY_METRICS))] == [
+        METRIC_NAMES[k] for k in SUMMARY_METRICS]
+    assert "violations.reference.torque.samples" in table and "viol_reference_torque_samples" not in table
     # a long label with a newline and a terminal escape: one line per row, cut, nothing emitted raw
     label = "a planner\nwith \x1b[31ma very long label " + "x" * 80
     long = summary_table({label: stats["via_cubic"]}, width=60)
@@ -712,3 +716,32 @@ def test_the_first_trial_runs_here_while_the_workers_start(tmp_path) -> None:
     assert sorted(by_trial) == [0, 1, 2, 3] and rows[0][0]["trial"] == 0
     assert by_trial[0] == os.getpid()  # reported before any worker could answer
     assert os.getpid() not in (by_trial[1], by_trial[2])  # the workers' first tasks, sent as they start
+
+
+SWEEPS = [p for p in sorted((ROOT / "scenarios").glob("*.toml")) if "sweep" in tomllib.loads(p.read_text())]
+
+
+@pytest.mark.parametrize("path", SWEEPS, ids=lambda p: p.stem)
+def test_a_sweep_summary_shows_what_its_scenario_asks_about_by_its_dotted_name(path: Path) -> None:
+    """Every metric the scenario's [expect] names is a row of the summary, named as [expect]
+    names it; sweep_point_to_point, about velocity violations, shows them."""
+    from trajsim.sweep.stats import expected_metrics, summary_table
+
+    text = path.read_text()
+    stub = {"septic": {"ok": 1, "diverged": 0, "failed": 0, "metrics": {}}}
+    rows = summary_table(stub, width=120, metrics=expected_metrics(text)).splitlines()
+    asked = {k.split(".", 1)[1] for k in tomllib.loads(text).get("expect", {})}
+    assert asked <= set(rows), sorted(asked - set(rows))
+    assert "torque_saturated_s" in rows and not any(row.startswith("viol_") for row in rows)
+    if path.stem == "sweep_point_to_point":
+        assert "violations.reference.velocity.samples" in rows
+
+
+def test_the_summary_leads_with_the_expected_then_the_described_metrics() -> None:
+    from trajsim.sweep.stats import expected_metrics
+
+    text = ('description = "rings (`ringing_hz`) and saturates, torque_saturated_s; not max_rad"\n'
+            '[expect]\n"septic.violations.simulation.jerk.worst_ratio" = { max = 1 }\n'
+            '"quintic.settling_time_s" = { max = 1 }\n')  # fmt: skip
+    assert expected_metrics(text) == ("viol_simulation_jerk_worst_ratio", "settling_time_s", "ringing_hz",
+                                      "torque_saturated_s")  # fmt: skip

@@ -26,6 +26,15 @@ VIOLATION_COLUMNS = tuple(
     for field in VIOLATION_FIELDS
 )
 METRIC_COLUMNS = (*METRIC_KEYS, *VIOLATION_COLUMNS)
+METRIC_NAMES: dict[str, str] = {k: k for k in METRIC_KEYS} | {
+    f"viol_{which}_{kind}_{field}": f"violations.{which}.{kind}.{field}"
+    for which in ("reference", "simulation")
+    for kind in VIOLATION_KINDS
+    for field in VIOLATION_FIELDS
+}
+"""Each metric column's name as `[expect]`, `--tolerance` and the JSON write it (dotted: the
+column `viol_reference_torque_samples` is `violations.reference.torque.samples`); the columns
+themselves are the database's and the CSV's, and stay as they are."""
 BASE_COLUMNS = ("trial", "seed", "planner", "kind", "status", "error", "inputs")
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import shutil
 import tomllib
 from collections.abc import Iterable
@@ -15,7 +16,7 @@ import numpy as np
 from trajsim.errors import one_line
 from trajsim.metrics.compute import METRIC_KEYS, lower_is_better
 from trajsim.results import Status
-from trajsim.sweep.db import METRIC_COLUMNS, SweepDB
+from trajsim.sweep.db import METRIC_COLUMNS, METRIC_NAMES, SweepDB
 
 TIMING_COLUMNS = ("planning_time_ms", "sim_steps_per_s")
 """Depend on the machine, not on the trial: left out of `stats_json`."""
@@ -54,10 +55,13 @@ def statistics(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
 
 
 SUMMARY_METRICS = (
-    "tracking_rms_rad", "peak_jerk_ref_rad_s3", "viol_reference_torque_samples", "torque_saturated_s"
+    "tracking_rms_rad", "peak_jerk_ref_rad_s3", "viol_reference_velocity_samples",
+    "viol_reference_torque_samples", "torque_saturated_s",
 )  # fmt: skip
-"""What the summary shows: tracking, what the reference asks of the motors beyond their limits,
-and how long the arm then saturates (every metric is in stats.json and results.db)."""
+"""What the summary shows (database columns; printed by their dotted names, `METRIC_NAMES`):
+tracking, the reference's samples beyond the velocity limits (what random long moves in a
+fixed time break first) and what it asks of the motors beyond theirs, and how long the arm
+then saturates (every metric is in stats.json and results.db)."""
 _NUMBER = 10
 """Width of one number column ("-1.23e+04" and a space)."""
 
@@ -69,20 +73,33 @@ def _cell(text: str, width: int) -> str:
 
 
 def expected_metrics(scenario_text: str) -> tuple[str, ...]:
-    """The metrics a scenario's `[expect]` names ("septic.ringing_rad" gives ringing_rad), in
-    order: what its author asks about, so what the summary shows first."""
+    """The metrics a scenario asks about, as database columns, in order: those its `[expect]`
+    names ("septic.ringing_rad" gives ringing_rad), then those its description names (a
+    metric's name or dotted name as a word: `torque_saturated_s`,
+    `violations.reference.velocity.samples`), so what the summary shows first."""
     try:
-        expect = tomllib.loads(scenario_text).get("expect", {})
+        document = tomllib.loads(scenario_text)
     except tomllib.TOMLDecodeError:
         return ()
+    expect = document.get("expect", {})
     keys = (k.split(".", 1)[1].replace(".", "_") for k in expect if isinstance(k, str) and "." in k)
-    columns = (f"viol_{k.removeprefix('violations_')}" if k.startswith("violations_") else k for k in keys)
+    columns = [f"viol_{k.removeprefix('violations_')}" if k.startswith("violations_") else k for k in keys]
+    description = document.get("description", "")
+    if isinstance(description, str):
+        named = []
+        for column, name in METRIC_NAMES.items():
+            words = (rf"(?<![\w.]){re.escape(n)}(?![\w.])" for n in {column, name})
+            found = [m.start() for word in words for m in re.finditer(word, description)]
+            if found:
+                named.append((min(found), column))
+        columns += [column for _, column in sorted(named)]
     return tuple(dict.fromkeys(k for k in columns if k in METRIC_COLUMNS))
 
 
 def summary_table(stats: dict[str, Any], width: int | None = None, metrics: Iterable[str] = ()) -> str:
     """A terminal table of at most `width` columns (default: the terminal's): status counts per
-    planner, then per metric (`metrics`, then `SUMMARY_METRICS`) its median, p95 and worst with
+    planner, then per metric (`metrics`, then `SUMMARY_METRICS`; database columns, named as
+    `[expect]` names them) its median, p95 and worst with
     the worst trial (--replay it); "-" for the trial when every trial gave the same value.
 
     One row per planner and metric, so that four metrics fit 80 columns whatever the planners'
@@ -91,7 +108,7 @@ def summary_table(stats: dict[str, Any], width: int | None = None, metrics: Iter
     width = shutil.get_terminal_size().columns if width is None else width
     numbers = 4 * _NUMBER  # median, p95, worst, trial
     shown = tuple(dict.fromkeys([*metrics, *SUMMARY_METRICS]))
-    names = [f"  {p}" for p in stats] + list(shown) + ["planner"]
+    names = [f"  {p}" for p in stats] + [METRIC_NAMES[k] for k in shown] + ["planner"]
     label = max(12, min(max(len(n) for n in names), width - numbers))
     head = f"{'planner':{label}s} {'ok':>5s} {'div':>5s} {'fail':>5s}"
     lines = [head]
@@ -100,7 +117,7 @@ def summary_table(stats: dict[str, Any], width: int | None = None, metrics: Iter
     lines.append("")
     lines.append(f"{'':{label}s}" + "".join(f"{h:>{_NUMBER}s}" for h in ("median", "p95", "worst", "trial")))
     for key in shown:
-        lines.append(_cell(key, label + numbers))
+        lines.append(_cell(METRIC_NAMES[key], label + numbers))
         for planner, e in stats.items():
             m = e["metrics"].get(key)
             cells = ["-"] * 4 if m is None else [f"{m[k]:.3g}" for k in ("median", "p95", "worst")]
