@@ -155,3 +155,20 @@ def test_cited_design_sections_exist() -> None:
     cited = {m[1]: p.name for p in SHIPPED for m in CITATION.finditer(p.read_text(encoding="utf-8"))}
     assert len(cited) >= 3, "the code cites docs/design.md by section"
     assert {title: where for title, where in cited.items() if title not in headings} == {}
+
+
+REPO_PATH = re.compile(r"(?<![\w/.-])((?:trajsim|tests|docs|benchmarks|scenarios|scripts)/[\w./-]*"
+                       r"\.(?:py|toml|md))\b")
+"""A path into the repository as the docs name one (`tests/planners/test_jerk_limited.py`)."""
+PRINTED = re.compile(r"^trajsim: ")
+"""A line of printed output, whose paths are the user's own (`scenarios/mine.toml` in an error)."""
+
+
+@pytest.mark.parametrize("doc", [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))],
+                         ids=lambda p: p.name)  # fmt: skip
+def test_every_repository_path_the_docs_name_exists(doc: Path) -> None:
+    named = {m[1]: n for n, line in enumerate(doc.read_text(encoding="utf-8").splitlines(), start=1)
+             if not PRINTED.match(line) for m in REPO_PATH.finditer(line)}  # fmt: skip
+    assert named, f"{doc.name} names no repository path: the pattern has stopped matching"
+    missing = {path: f"{doc.name}:{line}" for path, line in named.items() if not (ROOT / path).exists()}
+    assert missing == {}
