@@ -3,6 +3,7 @@ deterministic and keeps going when a planner goes wrong."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import re
@@ -17,7 +18,7 @@ from _helpers import ROOT
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from trajsim.cli import main
+from trajsim.cli import build_parser, main
 from trajsim.scenario.reference_io import read_columns
 
 QUICKSTART = ROOT / "scenarios" / "quickstart.toml"
@@ -538,3 +539,22 @@ def test_a_bad_command_line_is_one_line_naming_the_command(capsys, argv: list[st
         raise SystemExit(2)
     assert stop.value.code == 2
     assert capsys.readouterr().err.splitlines() == [said]
+
+
+# `validate` is left out here: another change to its arguments is under way (its positional
+# has no help yet).
+HELPED = [name for name in build_parser().commands if name != "validate"]
+
+
+@pytest.mark.parametrize("command", HELPED)
+def test_every_argument_has_help_that_states_its_default(command: str) -> None:
+    """`trajsim COMMAND --help` says what each argument is and, for one with a default (a value,
+    not off), what that default is: `bench --help` once showed neither for `--out` (bench-out)."""
+    parser = build_parser().commands[command]
+    unhelped = [a.dest for a in parser._actions if not isinstance(a, argparse._HelpAction) and not a.help]
+    assert unhelped == []
+    off = (None, False, [], argparse.SUPPRESS)
+    silent = [a.dest for a in parser._actions if a.default not in off and "default" not in a.help]
+    assert silent == []
+    if command == "bench":
+        assert "(default: bench-out)" in " ".join(parser.format_help().split())

@@ -662,7 +662,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("run", help="plan, simulate and measure a scenario; print the table")
-    p.add_argument("scenario")
+    p.add_argument("scenario", metavar="SCENARIO", help="the scenario file (.toml)")
     p.add_argument("--planner", action="append", metavar="NAME", help="only this planner (repeatable)")
     p.add_argument("--json", metavar="FILE", help="write results as JSON")
     p.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
@@ -681,20 +681,25 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plan", help="write a planner's reference (CSV, NPZ or a file a robot reads) without "
                        "simulating; refused if the robot would not take it")  # fmt: skip
-    p.add_argument("scenario")
+    p.add_argument("scenario", metavar="SCENARIO", help="the scenario file (.toml)")
     p.add_argument("--planner", metavar="NAME", help="planner label (default: the first)")
     p.add_argument("--rate", type=float, default=None, metavar="HZ",
                    help="sample rate (default 1000; franka and urscript stream at the interface's)")
-    p.add_argument("--out", required=True, metavar="FILE")
+    p.add_argument("--out", required=True, metavar="FILE",
+                   help="the file to write; its suffix fits --format (csv: .csv or .npz)")
     p.add_argument("--format", default="csv", metavar="FORMAT",
-                   help="csv (or .npz), joint-trajectory (ROS 2 JSON), franka, urscript (default csv)")
+                   help="csv (or .npz), joint-trajectory (ROS 2 JSON), franka, urscript (default csv; "
+                   "a Cartesian task: csv only)")
     p.add_argument("--force", action="store_true",
                    help="write it even if it breaks the robot's limits or its interface's acceptance rule")
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("bench", help="run scenarios headless in parallel; gate on expectations/baseline")
-    p.add_argument("paths", nargs="*", metavar="SCENARIO|DIR")
-    p.add_argument("--out", default="bench-out", metavar="DIR")
+    p.add_argument("paths", nargs="*", metavar="SCENARIO|DIR",
+                   help="scenario files, or folders whose *.toml are run (default: scenarios)")
+    p.add_argument("--out", default="bench-out", metavar="DIR",
+                   help="folder of results.json, summary.md and each scenario's DIR/<stem>/ "
+                   "(default: bench-out)")  # fmt: skip
     p.add_argument("--baseline", metavar="FILE", help="an earlier results.json to compare against")
     p.add_argument(
         "--tolerance",
@@ -745,8 +750,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("list", help="list planners, robots or scenarios")
-    p.add_argument("what", nargs="?", default="planners", choices=("planners", "robots", "scenarios"))
-    p.add_argument("--dir", default="scenarios", help="folder for `list scenarios`")
+    p.add_argument("what", nargs="?", default="planners", choices=("planners", "robots", "scenarios"),
+                   help="what to list (default: planners)")
+    p.add_argument("--dir", default="scenarios", help="folder for `list scenarios` (default: scenarios)")
     p.set_defaults(func=cmd_list)
 
     p = sub.add_parser("modes", help="the arm's modes at a pose: motors held, and under a controller")
@@ -761,12 +767,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_modes)
 
     p = sub.add_parser("show", help="show a robot's limits, interfaces and plant values with their sources")
-    p.add_argument("what", choices=("robot",))
-    p.add_argument("name", metavar="NAME")
+    p.add_argument("what", choices=("robot",), help="what to show: a robot")
+    p.add_argument("name", metavar="NAME",
+                   help="a shipped robot (`trajsim list robots`), or an MJCF with its robot.toml")
     p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("view", help="open a Rerun recording")
-    p.add_argument("file", metavar="FILE.rrd")
+    p.add_argument("file", metavar="FILE.rrd", help="a Rerun recording (`trajsim run --rrd`)")
     p.add_argument(
         "--web", action="store_true", help="serve it to a browser with Rerun's web viewer (no display needed)"
     )
