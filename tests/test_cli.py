@@ -558,3 +558,13 @@ def test_every_argument_has_help_that_states_its_default(command: str) -> None:
     assert silent == []
     if command == "bench":
         assert "(default: bench-out)" in " ".join(parser.format_help().split())
+
+
+def test_a_cartesian_plan_exports_csv_only_as_docs_scenarios_says(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "square.json"
+    argv = ["plan", str(ROOT / "scenarios" / "cartesian_square.toml"), "--format", "joint-trajectory"]
+    assert main([*argv, "--out", str(out)]) == 2
+    said = capsys.readouterr().err.strip()
+    assert said.endswith("--format: a Cartesian task exports as csv only") and not out.exists()
+    docs = " ".join((ROOT / "docs" / "scenarios.md").read_text(encoding="utf-8").split())
+    assert "(`--format: a Cartesian task exports as csv only`)" in docs
