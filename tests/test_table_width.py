@@ -60,16 +60,16 @@ def test_the_table_of_every_shipped_scenario_fits_120_columns(path: Path) -> Non
         assert f"{label}: sim over {violation_summary(m, 'simulation')}" in said
         assert f"{label}: robot rejects: {REJECTED.describe()}" in said
     rows = [line for line in table.splitlines() if line.split()[:1] and line.split()[0] in result.planners]
-    assert rows and all(row.rstrip().endswith("rejects") for row in rows)
+    assert rows and all(row.rstrip().endswith("rejected") for row in rows)
 
 
-def test_the_robot_column_reads_accepts_or_rejects_and_markdown_keeps_the_reason() -> None:
+def test_the_robot_column_reads_accepted_or_rejected_and_markdown_keeps_the_reason() -> None:
     result = widest_result(ROOT / "scenarios" / "torque_limit.toml")
     first = next(iter(result.planners))
     accepted = replace(result.planners[first], acceptance=Verdict("accepted", samples=10))
     result = replace(result, planners={**result.planners, first: accepted})
     row = next(line for line in format_table(result).splitlines() if line.startswith(first + " "))
-    assert row.rstrip().endswith("accepts")
+    assert row.rstrip().endswith("accepted")
     assert "acceleration_discontinuity joint7 12.346s" in format_markdown(result)
 
 

@@ -59,8 +59,7 @@ def _columns() -> tuple[Column, ...]:
             out += [Column("ref over", None, better=None, help=OVER_HELP[0]),
                     Column("sim over", None, better=None, help=OVER_HELP[1])]  # fmt: skip
     # The robot's verdict is not a metric (a verdict, in the JSON beside `metrics`): a column of its own.
-    help_ = ("the robot's verdict on the reference: accepts, or rejects "
-             "(its error, joint and time under the table)")
+    help_ = "the robot's verdict on the reference: accepted, or rejected (why: under the table)"
     return (*out, Column(ROBOT_HEADER, None, better=None, help=help_))
 
 
@@ -144,12 +143,12 @@ def violation_summary(metrics: Metrics | None, which: str) -> str:
 def acceptance_cell(verdict: Any, short: bool = False) -> str:
     """The verdict in a few characters: "accepted", or the error without libfranka's
     `joint_motion_generator_` prefix, with the joint and time ("" when not checked). `short`
-    (the terminal's): "accepts" or "rejects", the rejection's whole reason being the line
-    under the table (`format_table`)."""
+    (the terminal's): "accepted" or "rejected" (the words `[expect]` takes), the rejection's
+    whole reason being the line under the table (`format_table`)."""
     if verdict is None:
         return ""
     if short:
-        return "accepts" if verdict.accepted else "rejects"
+        return "accepted" if verdict.accepted else "rejected"
     if verdict.accepted:
         return "accepted"
     name = verdict.result.removeprefix("joint_motion_generator_")
