@@ -662,7 +662,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("run", help="plan, simulate and measure a scenario; print the table")
-    p.add_argument("scenario", metavar="SCENARIO", help="the scenario file (.toml)")
+    p.add_argument("scenario", help="the scenario file (.toml)")
     p.add_argument("--planner", action="append", metavar="NAME", help="only this planner (repeatable)")
     p.add_argument("--json", metavar="FILE", help="write results as JSON")
     p.add_argument("--rrd", metavar="FILE", help="write a Rerun recording")
@@ -681,7 +681,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plan", help="write a planner's reference (CSV, NPZ or a file a robot reads) without "
                        "simulating; refused if the robot would not take it")  # fmt: skip
-    p.add_argument("scenario", metavar="SCENARIO", help="the scenario file (.toml)")
+    p.add_argument("scenario", help="the scenario file (.toml)")
     p.add_argument("--planner", metavar="NAME", help="planner label (default: the first)")
     p.add_argument("--rate", type=float, default=None, metavar="HZ",
                    help="sample rate (default 1000; franka and urscript stream at the interface's)")
