@@ -3,6 +3,7 @@ deterministic and keeps going when a planner goes wrong."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import re
@@ -17,7 +18,7 @@ from _helpers import ROOT
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from trajsim.cli import main
+from trajsim.cli import build_parser, main
 from trajsim.scenario.reference_io import read_columns
 
 QUICKSTART = ROOT / "scenarios" / "quickstart.toml"
@@ -582,3 +583,30 @@ def test_list_planners_says_what_a_cli_user_can_do_not_which_python_function_to_
         assert spec.summary in listed
     bspline = next(line for line in listed.splitlines() if line.startswith("bspline "))
     assert "control_points or smoothing set how near" in bspline
+
+
+HELPED = list(build_parser().commands)
+
+
+@pytest.mark.parametrize("command", HELPED)
+def test_every_argument_has_help_that_states_its_default(command: str) -> None:
+    """`trajsim COMMAND --help` says what each argument is and, for one with a default (a value,
+    not off), what that default is: `bench --help` once showed neither for `--out` (bench-out)."""
+    parser = build_parser().commands[command]
+    unhelped = [a.dest for a in parser._actions if not isinstance(a, argparse._HelpAction) and not a.help]
+    assert unhelped == []
+    off = (None, False, [], argparse.SUPPRESS)
+    silent = [a.dest for a in parser._actions if a.default not in off and "default" not in a.help]
+    assert silent == []
+    if command == "bench":
+        assert "(default: bench-out)" in " ".join(parser.format_help().split())
+
+
+def test_a_cartesian_plan_exports_csv_only_as_docs_scenarios_says(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "square.json"
+    argv = ["plan", str(ROOT / "scenarios" / "cartesian_square.toml"), "--format", "joint-trajectory"]
+    assert main([*argv, "--out", str(out)]) == 2
+    said = capsys.readouterr().err.strip()
+    assert said.endswith("--format: a Cartesian task exports as csv only") and not out.exists()
+    docs = " ".join((ROOT / "docs" / "scenarios.md").read_text(encoding="utf-8").split())
+    assert "(`--format: a Cartesian task exports as csv only`)" in docs
