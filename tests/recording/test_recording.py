@@ -599,11 +599,13 @@ def test_view(tmp_path, monkeypatch, capsys) -> None:
     assert recording.view(f) == 3
     assert calls == [[sys.executable, "-m", "rerun", str(f)]]
     # --web: the pinned CLI serves the file to a browser on the ports the printed address names
-    def served(argv, check, env):
+    # (the server's start and stop: tests/recording/test_view_stop.py, with a real one)
+    def served(argv, env):
         calls.append(argv)
-        return subprocess.CompletedProcess(argv, 0)
+        assert env["RUST_LOG"] == "warn"
+        return 0
 
-    monkeypatch.setattr(recording.subprocess, "run", served)
+    monkeypatch.setattr(recording, "_serve_until_stopped", served)
     assert recording.view(f, web=True) == 0
     argv = calls[-1]
     assert argv[0] == str(Path(sys.executable).with_name("rerun")) and argv[1] == "--serve-web"
