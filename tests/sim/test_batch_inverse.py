@@ -17,6 +17,13 @@ from trajsim.sim.batch_inverse import inverse_rows, unbatchable
 
 ROBOTS = sorted(p.name for p in ROBOTS_DIR.iterdir() if (p / "robot.toml").exists())
 
+
+@pytest.fixture(autouse=True)
+def batch_every_size(monkeypatch):
+    """The batch for any number of rows: these tests check its arithmetic on a few rows."""
+    monkeypatch.setattr(batch_inverse, "MIN_ROWS", 1)
+
+
 # A tree with what the shipped arms do not have: a branch, a slide, a hinge off its body's origin,
 # two joints in one body (off its origin, and at it), a welded body, rotated body and inertial
 # frames, damping, springs with a reference angle (qpos0 != 0), armature, and limits.
@@ -187,3 +194,16 @@ def test_a_force_the_batch_does_not_know_sends_the_whole_batch_to_mujoco(monkeyp
     model = mujoco.MjModel.from_xml_string(xml)
     monkeypatch.setattr(batch_inverse, "unbatchable", lambda model: None)
     assert_matches(model, *states(model, 25, np.random.default_rng(6)), by_mujoco=25)
+
+
+def test_fewer_rows_than_the_batch_pays_for_go_to_mj_inverse():
+    robot = load_robot("panda")
+    rng = np.random.default_rng(4)
+    n = 3
+    qpos = robot.home + rng.uniform(-0.3, 0.3, (n, robot.model.nq))
+    qvel, qacc = rng.normal(size=(2, n, robot.model.nv))
+    batch_inverse.MIN_ROWS = 4  # the fixture's monkeypatch restores it
+    got = inverse_rows(robot.model, qpos, qvel, qacc)
+    assert got.by_mj_inverse == n
+    batch_inverse.MIN_ROWS = 3
+    assert inverse_rows(robot.model, qpos, qvel, qacc).by_mj_inverse == 0

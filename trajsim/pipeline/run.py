@@ -2,13 +2,17 @@
 
 Planning comes first for every planner, so bad input is reported before any
 simulation starts. Then each planner is simulated and measured in turn; a
-diverged or failed planner is recorded as such and the others still run.
+diverged or failed planner is recorded as such and the others still run. Under a
+joint_impedance on an elastic plant the planners' trajectories are simulated together
+first (`simulate_many`: the same numbers, the law's per-step cost shared), then measured
+in turn.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +30,7 @@ from trajsim.results import Event, Metrics, PlannerResult, PoseReference, Scenar
 from trajsim.scenario.goal_change import KIND as GOAL_CHANGE
 from trajsim.scenario.goal_change import goal_changes_for
 from trajsim.scenario.parse import Expectation, Scenario
-from trajsim.sim import Payload, Push, Robot, simulate
+from trajsim.sim import Payload, Push, Robot, simulate, simulate_many
 from trajsim.sim.dynamics import reference_dynamics
 from trajsim.sim.log import POSE_RATE_HZ
 from trajsim.trajectory import OnlineGenerator, PiecewisePolynomial, Sample, SetsGoal, Trajectory, max_delay_s
@@ -110,11 +114,27 @@ def _measured_reference(reference: Trajectory | None, log) -> Sample:
     return Sample(log.t, log.q_ref, log.qd_ref, log.qdd_ref, sim_jerk(log.t, log.qdd_ref))
 
 
-def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerResult:
+@dataclass(frozen=True)
+class Simulated:
+    """A planner's joint reference and its run, simulated ahead with others (`in_lockstep`):
+    what `run_planner` would otherwise compute first, and the events that computing logged."""
+
+    reference: Any
+    pose_traj: Any
+    planning_ms: float
+    log: Any
+    nominal_s: float
+    events: tuple[Event, ...]
+
+
+def run_planner(
+    scenario: Scenario, robot: Robot, planned: Planned, simulated: Simulated | None = None
+) -> PlannerResult:
     """Simulate and measure one planned reference; never raises for a run that goes wrong.
 
     Three steps: the joint reference (`_joint_reference`: IK, retiming at run), the simulation
     (`_simulate`), the measurement (`_measure`). A failure in the first two is a failed result.
+    `simulated`: the first two, done ahead with the scenario's other planners.
     """
     events = _disturbance_events(scenario, planned)
     shaped = planned.shaped
@@ -123,8 +143,13 @@ def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerRe
     shaper = None if shaped is None else shaped.to_dict()
     label, kind = planned.label, planned.config.kind
     try:
-        reference, pose_traj, planning_ms = _joint_reference(scenario, robot, planned, events)
-        reference, log, nominal_s = _simulate(scenario, robot, planned, reference, pose_traj)
+        if simulated is None:
+            reference, pose_traj, planning_ms = _joint_reference(scenario, robot, planned, events)
+            reference, log, nominal_s = _simulate(scenario, robot, planned, reference, pose_traj)
+        else:
+            events.extend(simulated.events)
+            reference, pose_traj, log = simulated.reference, simulated.pose_traj, simulated.log
+            planning_ms, nominal_s = simulated.planning_ms, simulated.nominal_s
     except Exception as exc:  # a failed run is a result: report it, keep the others
         error = f"{type(exc).__name__}: {exc}"
         return PlannerResult(label, kind, Status.FAILED, error, events=tuple(events), shaper=shaper)
@@ -149,7 +174,7 @@ def run_planner(scenario: Scenario, robot: Robot, planned: Planned) -> PlannerRe
     return PlannerResult(
         label, kind, status, error, Metrics.from_dict(metrics), ref, pose_ref, log, tuple(events),
         tau_ref, ee_ref, jerk_ref, acceptance, shaper, None if shaped is None else shaped.unshaped(log.t),
-    )
+    )  # fmt: skip
 
 
 def _acceptance(scenario: Scenario, robot: Robot, planned: Planned, reference: Any, log, nominal_s: float):
@@ -240,6 +265,43 @@ def _simulate(scenario: Scenario, robot: Robot, planned: Planned, reference: Any
     return reference, log, nominal_s
 
 
+def in_lockstep(scenario: Scenario, robot: Robot, planned: dict[str, Planned]) -> dict[str, Simulated]:
+    """The planners whose trajectories a joint_impedance on an elastic plant simulates together
+    (`simulate_many`), by label; the rest (online generators, references that fail, any other
+    controller or plant) run alone in `run_planner`, which then reports their errors."""
+    plant = scenario_plant(scenario, robot.spec)
+    if scenario.controller.kind != "joint_impedance" or plant is None or not plant.elastic:
+        return {}
+    ready: dict[str, tuple] = {}
+    for item in planned.values():
+        label, events = item.label, list[Event]()
+        try:
+            reference, pose_traj, planning_ms = _joint_reference(scenario, robot, item, events)
+        except Exception:  # run_planner reports it, with the planner's other events
+            continue
+        if isinstance(reference, Trajectory):
+            nominal_s = (pose_traj if pose_traj is not None else reference).duration
+            ready[label] = (reference, pose_traj, planning_ms, nominal_s, tuple(events))
+    if len(ready) < 2:
+        return {}
+    try:
+        logs = simulate_many(
+            robot,
+            [r[0] for r in ready.values()],
+            scenario.controller,
+            durations_s=[r[3] + scenario.sim.settle_s for r in ready.values()],
+            disturbances=_sim_disturbances(scenario),
+            timestep_s=scenario.sim.timestep_s,
+            plant=plant,
+            seed=scenario.seed,
+            pose_rate_hz=POSE_RATE_HZ,
+        )
+    except Exception:  # each runs alone, and reports its own error
+        return {}
+    pairs = zip(ready.items(), logs, strict=True)
+    return {label: Simulated(r[0], r[1], r[2], log, r[3], r[4]) for (label, r), log in pairs}
+
+
 def _measure(
     scenario: Scenario,
     robot: Robot,
@@ -287,8 +349,9 @@ def iter_scenario(
     """Plan everything, then yield each planner's result as soon as it is measured."""
     robot = robot or load_scenario_robot(scenario)
     planned = validate(scenario, robot, only=only)
+    simulated = in_lockstep(scenario, robot, planned)
     for item in planned.values():
-        yield robot, run_planner(scenario, robot, item)
+        yield robot, run_planner(scenario, robot, item, simulated.get(item.label))
 
 
 def metric_value(metrics: Metrics | None, path: tuple[str, ...]) -> Any:

@@ -9,15 +9,16 @@ from __future__ import annotations
 import numpy as np
 
 
-def gaz_friction_fn(phi: np.ndarray):
+def gaz_friction_fn(phi: np.ndarray, shape: tuple[int, ...] | None = None):
     """`out[:] = -gaz_friction(qd, phi)` as `f(qd, out)`, constants folded: five ufunc calls, no
-    temporaries (it runs every physics step). The sigmoid as a tanh, 1 / (1 + e^-z) = (1 + tanh(z / 2))
+    temporaries (it runs every physics step); `shape`: `qd`'s, (dof,) by default, (runs, dof) for runs
+    in lockstep. The sigmoid as a tanh, 1 / (1 + e^-z) = (1 + tanh(z / 2))
     / 2, so -tau_f = -(phi1 / 2) tanh(phi2 (qd + phi3) / 2) - (phi1 / 2 - at_rest)."""
     p1, p2, p3 = (np.array(row, dtype=float) for row in phi)
     at_rest = p1 / (1.0 + np.exp(-p2 * p3))
     slope, offset = 0.5 * p2, 0.5 * p2 * p3
     scale, shift = -0.5 * p1, 0.5 * p1 - at_rest
-    buf = np.empty_like(p1)
+    buf = np.empty_like(p1) if shape is None else np.empty(shape)
 
     def resisting(qd: np.ndarray, out: np.ndarray) -> None:
         np.multiply(slope, qd, buf)

@@ -32,7 +32,7 @@ from trajsim.plant.friction import gaz_friction_fn
 from trajsim.plant.model import PlantIndex, link_and_motor_rows, prime_actuators, set_initial_state
 from trajsim.sim.controllers import ControllerConfig, motor_ids
 from trajsim.sim.dynamics import contiguous_index, gravity_after_inverse, has_rest_force
-from trajsim.sim.joint_impedance import ImpedancePlan
+from trajsim.sim.joint_impedance import ImpedancePlan, share_row_fn
 from trajsim.sim.log import body_pose_arrays, close_loop_log, reference_rows
 from trajsim.sim.pid_rollout import bad_state_counters, divergence_text
 from trajsim.sim.servo import motor_angle
@@ -157,6 +157,7 @@ def plant_loop(
         k_ji, d_ji, gain = impedance.stiffness, impedance.damping, impedance.torque_gain
         tau_j = np.zeros(dof)
         rest_gain = 1.0 - gain
+        share_row = share_row_fn(impedance, robot) if ff is None else None
     # The reference's share of the control law, vectorised ahead: per step only the measured part.
     acc_ref = None if online or not ct else qdd_ref + kp * q_ref + kd * qd_ref
     tmp = np.empty(dof)
@@ -216,9 +217,7 @@ def plant_loop(
                 inverse(nominal, cdata)
                 new = cfrc[nda]
             elif ji:  # u = B B_theta^-1 u_theta + (I - B B_theta^-1) tau_J
-                share = ff[k] if ff is not None else impedance.reference_share(
-                    robot, q_ref[k : k + 1], qd_ref[k : k + 1], qdd_ref[k : k + 1]
-                )[0]
+                share = ff[k] if ff is not None else share_row(q_ref[k], qd_ref[k], qdd_ref[k])
                 if elastic:  # gravity at the link angles, the impedance on the motor's
                     if link_q is not None:
                         np.add(q_m, d_q, link_q)

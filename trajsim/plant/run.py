@@ -18,6 +18,7 @@ import numpy as np
 
 from trajsim.plant.config import PlantConfig
 from trajsim.plant.drive_loop import command_rows, drive_loop, drive_loop_applies
+from trajsim.plant.lockstep import impedance_lockstep, lockstep_applies
 from trajsim.plant.loop import measurement_noise, plant_loop
 from trajsim.plant.model import plant_index, plant_model, prime_actuators, set_initial_state
 from trajsim.sim.controllers import ControllerConfig
@@ -133,3 +134,32 @@ def run_plant(
         robot, model, nominal, index, plant, controller, pids, ref, reference, xfrc, n, h, seed, ff,
         body_rows, setpoint=setpoint, stiffness=stiffness, impedance=impedance,
     )  # fmt: skip
+
+
+def run_plant_many(
+    robot: Robot,
+    controller: ControllerConfig,
+    references: Sequence[Trajectory],
+    disturbances: Sequence[Disturbance],
+    lengths: Sequence[int],
+    h: float,
+    plant: PlantConfig,
+    seed: int,
+    body_rows: Sequence[np.ndarray],
+    impedance: ImpedancePlan,
+) -> list[dict] | None:
+    """The log dicts of `references` (run i `lengths[i]` rows, its body poses at `body_rows[i]`)
+    under one joint_impedance on `plant`, in lockstep (`trajsim.plant.lockstep`); None where
+    `lockstep_applies` says the runs cannot share one batch (the caller runs them one by one)."""
+    model = add_payloads(_plant_model(robot, plant, h), [d for d in disturbances if isinstance(d, Payload)])
+    index = plant_index(model, robot.spec.joint_names)
+    if controller.kind != "joint_impedance" or not lockstep_applies(
+        robot, model, index, plant, impedance, len(references)
+    ):
+        return None
+    xfrc = push_schedule(model, [d for d in disturbances if isinstance(d, Push)], max(lengths), h)
+    refs = [reference_samples(r, np.arange(m) * h) for r, m in zip(references, lengths, strict=True)]
+    shares = [impedance.reference_share(robot, *ref) for ref in refs]
+    return impedance_lockstep(
+        robot, model, index, plant, impedance, refs, shares, xfrc, h, seed, list(body_rows)
+    )

@@ -19,6 +19,7 @@ _HOMES = {
     "Robot": "trajsim.sim.robot",
     "load_robot": "trajsim.sim.robot",
     "simulate": "trajsim.sim.simulation",
+    "simulate_many": "trajsim.sim.simulation",
 }
 __all__ = [  # noqa: RUF022 - the order of _HOMES
     "CONTROLLER_KINDS",
@@ -30,6 +31,7 @@ __all__ = [  # noqa: RUF022 - the order of _HOMES
     "Robot",
     "load_robot",
     "simulate",
+    "simulate_many",
 ]
 
 if TYPE_CHECKING:
@@ -38,7 +40,7 @@ if TYPE_CHECKING:
     from trajsim.sim.disturbances import Disturbance, Payload, Push
     from trajsim.sim.log import SimLog
     from trajsim.sim.robot import Robot, load_robot
-    from trajsim.sim.simulation import simulate
+    from trajsim.sim.simulation import simulate, simulate_many
 
 
 def __getattr__(name: str) -> Any:

@@ -30,6 +30,9 @@ import numpy as np
 
 CHUNK = 8192
 """Samples computed together: the arrays of a chunk stay in cache and a long run's memory bounded."""
+MIN_ROWS = 512
+"""Fewer rows go to ``mj_inverse`` row by row: the batch's numpy calls cost ~7 ms whatever the rows
+(some 1,700 calls on small arrays), ``mj_inverse`` ~10 us a row, so it pays from about 700 rows."""
 _HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
 
 
@@ -87,14 +90,14 @@ def inverse_rows(
 ) -> InverseRows:
     """``mj_inverse`` of `model` at every row of `qpos` (T, nq), `qvel` and `qacc` (T, nv), with
     g(q) (`gravity`) and a site's position (`site`) from the same kinematics. Batched where
-    `unbatchable(model)` is None, row by row through ``mj_inverse`` elsewhere and on the rows
-    where a joint limit is active."""
+    `unbatchable(model)` is None and there are `MIN_ROWS` rows or more, row by row through
+    ``mj_inverse`` elsewhere and on the rows where a joint limit is active."""
     n = qpos.shape[0]
     qfrc = np.empty((n, model.nv))
     grav = np.empty((n, model.nv)) if gravity else None
     path = np.empty((n, 3)) if site is not None else None
     loop_rows = np.arange(n)
-    if unbatchable(model) is None:
+    if n >= MIN_ROWS and unbatchable(model) is None:
         tree = _Tree(model)
         for lo in range(0, n, CHUNK):
             rows = slice(lo, min(lo + CHUNK, n))

@@ -54,7 +54,7 @@ import numpy as np
 
 from trajsim.controller_config import ControllerConfig
 from trajsim.plant.config import PlantConfig
-from trajsim.sim.dynamics import inverse_and_gravity
+from trajsim.sim.dynamics import contiguous_index, gravity_after_inverse, inverse_and_gravity
 from trajsim.sim.robot import Robot
 
 LIBFRANKA_STIFFNESS = (3000.0, 3000.0, 3000.0, 2500.0, 2500.0, 2000.0, 2000.0)
@@ -147,6 +147,27 @@ class ImpedancePlan:
             theta = q + sag
             rate = qd + (np.gradient(sag, self.h, axis=0) if sag.shape[0] > 1 else 0.0)
         return self.stiffness * theta + self.damping * rate + ff
+
+
+def share_row_fn(plan: ImpedancePlan, robot: Robot):
+    """`plan.reference_share` of one reference row, as `f(q, qd, qdd)` (dof,): ``mj_inverse`` and the
+    bias at rest on a private MjData of the controller's model, for an online generator's row per
+    step (the batch's fixed cost, `trajsim.sim.batch_inverse`, is milliseconds a call). The
+    deflection's rate is left out, as for any single row."""
+    model, data = plan.model, mujoco.MjData(plan.model)
+    qa, da = contiguous_index(robot.qpos_adr), contiguous_index(robot.dof_adr)
+    rest = np.zeros(model.nv)
+
+    def share(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        data.qpos[qa], data.qvel[da], data.qacc[da] = q, qd, qdd
+        mujoco.mj_inverse(model, data)
+        ff = data.qfrc_inverse[da].copy()
+        static = gravity_after_inverse(model, data, da, rest)  # the bias at zero velocity, as the batch's
+        ff -= static
+        theta = q if plan.gear_stiffness is None else q + static / plan.gear_stiffness
+        return plan.stiffness * theta + plan.damping * qd + ff
+
+    return share
 
 
 def impedance_plan(

@@ -22,11 +22,11 @@ import numpy as np
 
 from trajsim.controller_config import DRIVE_KINDS
 from trajsim.plant.config import PlantConfig
-from trajsim.plant.run import run_plant
+from trajsim.plant.run import run_plant, run_plant_many
 from trajsim.sim.controllers import ControllerConfig, motor_ids
 from trajsim.sim.disturbances import Disturbance, Payload, Push, add_payloads, check_bodies, push_schedule
 from trajsim.sim.dynamics import contiguous_index
-from trajsim.sim.joint_impedance import impedance_plan
+from trajsim.sim.joint_impedance import impedance_plan, share_row_fn
 from trajsim.sim.log import (
     SimLog,
     body_pose_arrays,
@@ -74,21 +74,11 @@ def simulate(
         ValueError: bad duration, timestep, reference dof, gains or disturbance body.
     """
     wall0 = perf_counter()
-    if not (np.isfinite(duration_s) and duration_s > 0.0):
-        raise ValueError(f"`duration_s` must be positive and finite, got {duration_s!r}")
-    h = float(robot.model.opt.timestep if timestep_s is None else timestep_s)
-    if not (np.isfinite(h) and 0.0 < h <= duration_s):
-        raise ValueError(f"`timestep_s` must be positive, finite and <= duration_s, got {timestep_s!r}")
-    online = not isinstance(reference, Trajectory)
-    if online and not isinstance(reference, OnlineGenerator):
-        kind = type(reference).__name__
-        raise ValueError(f"`reference` must be a Trajectory or OnlineGenerator, got {kind}")
-    if reference.dof != robot.dof:
-        raise ValueError(f"`reference` has {reference.dof} dof, robot {robot.name!r} has {robot.dof}")
-    check_bodies(robot.model, disturbances)
+    h = _checked(robot, reference, duration_s, timestep_s, disturbances)
     n = round(duration_s / h) + 1
     times = np.arange(n) * h
     body_rows = kept_pose_rows(n, h, pose_rate_hz)
+    online = not isinstance(reference, Trajectory)
 
     nominal = _with_timestep(robot.model, h)
     controller, nominal, plant, stiffness, impedance = _as_run(robot, controller, nominal, plant, h)
@@ -104,6 +94,76 @@ def simulate(
         out = _run_ideal(
             robot, nominal, controller, reference, disturbances, n, h, kd, online, times, body_rows, impedance
         )
+    return _sim_log(out, times, body_rows, pose_rate_hz, perf_counter() - wall0)
+
+
+def simulate_many(
+    robot: Robot,
+    references: Sequence[Trajectory | OnlineGenerator],
+    controller: ControllerConfig,
+    *,
+    durations_s: Sequence[float],
+    disturbances: Sequence[Disturbance] = (),
+    timestep_s: float | None = None,
+    plant: PlantConfig | None = None,
+    seed: int = 0,
+    pose_rate_hz: float | None = None,
+) -> list[SimLog]:
+    """`simulate` of each reference for its duration, under one controller, plant and disturbances:
+    the same logs, number for number. A scenario's planners under a joint_impedance on an elastic
+    plant run in lockstep (`trajsim.plant.lockstep`: the law's numpy calls shared by the runs),
+    each log's ``wall_time_s`` then the batch's over its runs; anything else runs one by one.
+
+    Raises:
+        ValueError: as `simulate`, for any of the runs, before any runs.
+    """
+    if len(references) != len(durations_s):
+        raise ValueError(f"{len(references)} references but {len(durations_s)} durations")
+    wall0 = perf_counter()
+    h = float(robot.model.opt.timestep if timestep_s is None else timestep_s)
+    for reference, duration_s in zip(references, durations_s, strict=True):
+        _checked(robot, reference, duration_s, timestep_s, disturbances)
+    nominal = _with_timestep(robot.model, h)
+    run_controller, nominal, run_plant_config, _, impedance = _as_run(robot, controller, nominal, plant, h)
+    sampled = all(isinstance(r, Trajectory) for r in references)
+    if sampled and impedance is not None and run_plant_config is not None:
+        lengths = [round(d / h) + 1 for d in durations_s]
+        outs = run_plant_many(
+            robot, run_controller, references, disturbances, lengths, h, run_plant_config, seed,
+            [kept_pose_rows(m, h, pose_rate_hz) for m in lengths], impedance,
+        )  # fmt: skip
+        if outs is not None:
+            wall = (perf_counter() - wall0) / len(references)
+            return [
+                _sim_log(out, np.arange(m) * h, kept_pose_rows(m, h, pose_rate_hz), pose_rate_hz, wall)
+                for out, m in zip(outs, lengths, strict=True)
+            ]
+    return [
+        simulate(robot, reference, controller, duration_s=duration_s, disturbances=disturbances,
+                 timestep_s=timestep_s, plant=plant, seed=seed, pose_rate_hz=pose_rate_hz)
+        for reference, duration_s in zip(references, durations_s, strict=True)
+    ]
+
+
+def _checked(robot: Robot, reference, duration_s: float, timestep_s: float | None, disturbances) -> float:
+    """The run's timestep after checking what `simulate` is given (ValueError naming the argument)."""
+    if not (np.isfinite(duration_s) and duration_s > 0.0):
+        raise ValueError(f"`duration_s` must be positive and finite, got {duration_s!r}")
+    h = float(robot.model.opt.timestep if timestep_s is None else timestep_s)
+    if not (np.isfinite(h) and 0.0 < h <= duration_s):
+        raise ValueError(f"`timestep_s` must be positive, finite and <= duration_s, got {timestep_s!r}")
+    online = not isinstance(reference, Trajectory)
+    if online and not isinstance(reference, OnlineGenerator):
+        kind = type(reference).__name__
+        raise ValueError(f"`reference` must be a Trajectory or OnlineGenerator, got {kind}")
+    if reference.dof != robot.dof:
+        raise ValueError(f"`reference` has {reference.dof} dof, robot {robot.name!r} has {robot.dof}")
+    check_bodies(robot.model, disturbances)
+    return h
+
+
+def _sim_log(out: dict, times: np.ndarray, body_rows: np.ndarray, pose_rate_hz: float | None, wall_s: float):
+    """The `SimLog` of a run path's log dict: rows cut where the run stopped, arrays contiguous."""
     rows = out["rows"]
     poses = int(np.searchsorted(body_rows, rows))  # the kept rows before the log ends
     log = {
@@ -118,7 +178,7 @@ def simulate(
         **log,
         diverged_at=None if out["diverged_k"] is None else float(times[out["diverged_k"]]),
         divergence=out["divergence"],
-        wall_time_s=perf_counter() - wall0,
+        wall_time_s=wall_s,
         body_rows=None if pose_rate_hz is None else body_rows[:poses],
     )
 
@@ -202,6 +262,7 @@ def _python_loop(
     kinematics, com_pos, rne = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_rne
     gravity = np.zeros(nominal.nv)
     ct, pdg, ji = kind == "computed_torque", kind == "pd_gravity", impedance is not None
+    share_row = share_row_fn(impedance, robot) if ji and share is None else None
     rows, div_k = n, None
     for k in range(n):
         q = qpos[qa]
@@ -228,9 +289,7 @@ def _python_loop(
             kinematics(nominal, cdata)
             com_pos(nominal, cdata)
             rne(nominal, cdata, 0, gravity)
-            row = share[k] if share is not None else impedance.reference_share(
-                robot, q_ref[k : k + 1], qd_ref[k : k + 1], qdd_ref[k : k + 1]
-            )[0]
+            row = share[k] if share is not None else share_row(q_ref[k], qd_ref[k], qdd_ref[k])
             ctrl[motors] = row - impedance.stiffness * q - impedance.damping * qd + gravity[da]
         else:
             cqpos[qa] = q_ref[k]

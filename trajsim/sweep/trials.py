@@ -70,7 +70,7 @@ def run_trial(source: SweepSource, seed: int, trial: int) -> list[dict[str, Any]
     inputs is recorded as failed while the others still run.
     """
     from trajsim.pipeline.robot_checks import load_scenario_robot
-    from trajsim.pipeline.run import run_planner
+    from trajsim.pipeline.run import in_lockstep, run_planner
     from trajsim.pipeline.validate import validate
     from trajsim.scenario.parse import parse_scenario
 
@@ -81,14 +81,19 @@ def run_trial(source: SweepSource, seed: int, trial: int) -> list[dict[str, Any]
         robot = load_scenario_robot(scenario)
     except ScenarioError as exc:  # the drawn inputs do not fit the robot: every planner fails alike
         return [_failed(base, p.name, p.kind, exc.message) for p in scenario.planners]
-    rows = []
+    planned, infeasible = {}, {}
     for p in scenario.planners:
         try:
-            planned = validate(scenario, robot, only=[p.name])
-            r = run_planner(scenario, robot, planned[p.name])
+            planned[p.name] = validate(scenario, robot, only=[p.name])[p.name]
         except ScenarioError as exc:  # the drawn inputs made this planner infeasible: a result
-            rows.append(_failed(base, p.name, p.kind, exc.message))
+            infeasible[p.name] = exc.message
+    simulated = in_lockstep(scenario, robot, planned)  # a joint_impedance's runs, together
+    rows = []
+    for p in scenario.planners:
+        if p.name in infeasible:
+            rows.append(_failed(base, p.name, p.kind, infeasible[p.name]))
             continue
+        r = run_planner(scenario, robot, planned[p.name], simulated.get(p.name))
         rows.append(
             base
             | {

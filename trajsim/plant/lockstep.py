@@ -1,0 +1,220 @@
+"""A scenario's joint_impedance runs on one elastic plant, stepped in lockstep: the law on (N, dof)
+arrays, the N simulations stepped by MuJoCo's `mujoco.batch.Batch`.
+
+Why: per step a joint_impedance's law is about thirty numpy calls on 7-element arrays, and each
+costs numpy's call overhead (~0.5 us), not its arithmetic; together they cost more than the
+`mj_step` they feed, which is why one run alone reaches only ~0.3x a bare `mj_step` loop
+(`trajsim.plant.loop`). On (N, dof) arrays the same calls cost about the same, so a scenario's N
+planners run together share them. MuJoCo's `Batch` steps the N simulations, bit for bit as one
+MjData each would, and binds their state as live (N, ...) arrays, so nothing is gathered or
+scattered per step; the controller's gravity is a second `Batch` of its model (`forward` to the
+velocity stage: ``qfrc_bias`` at zero velocity).
+
+The numbers are `plant_loop`'s, operation for operation and in the same order (the law, the
+sensing's noise and quantisation, Gaz et al.'s friction, the prime of the lag and delay line):
+tests/plant/test_lockstep.py checks every logged row against it. Each run keeps its own length
+(a simulation that has reached its last row, or diverged, is no longer stepped) and its own
+measurement noise from the seed; pushes and payloads are the scenario's, shared.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import mujoco
+import numpy as np
+from mujoco.batch import Batch
+
+from trajsim.plant.config import PlantConfig
+from trajsim.plant.friction import gaz_friction_fn
+from trajsim.plant.loop import control_hold, measurement_noise
+from trajsim.plant.model import PlantIndex, link_and_motor_rows, prime_actuators, set_initial_state
+from trajsim.sim.controllers import motor_ids
+from trajsim.sim.dynamics import contiguous_index
+from trajsim.sim.joint_impedance import ImpedancePlan
+from trajsim.sim.log import body_pose_arrays, close_loop_log
+from trajsim.sim.pid_rollout import BAD_STATE
+
+_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+_VELOCITY_STAGE = mujoco.mjtStage.mjSTAGE_VEL
+
+
+def lockstep_applies(
+    robot, model: mujoco.MjModel, index: PlantIndex, plant: PlantConfig | None, impedance, runs: int
+) -> bool:
+    """Whether `impedance_lockstep` runs these: two or more sampled references under a
+    joint_impedance on an elastic plant with no torque-rate limit (the robot's own controller
+    has none), its addresses evenly spaced (live views of the batch's rows, not copies)."""
+    if (
+        runs < 2
+        or impedance is None
+        or plant is None
+        or not plant.elastic
+        or plant.torque_rate_limit is not None
+    ):
+        return False
+    motors = contiguous_index(motor_ids(model, np.array([model.joint(j).id for j in robot.spec.joint_names])))
+    addresses = (index.motor_qpos, index.motor_dof, index.defl_qpos, index.defl_dof, motors)
+    nominal = (contiguous_index(robot.qpos_adr), contiguous_index(robot.dof_adr))
+    return all(isinstance(a, slice) for a in (*addresses, *nominal))
+
+
+def impedance_lockstep(
+    robot,
+    model: mujoco.MjModel,
+    index: PlantIndex,
+    plant: PlantConfig,
+    impedance: ImpedancePlan,
+    refs: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    shares: list[np.ndarray],
+    xfrc: np.ndarray | None,
+    h: float,
+    seed: int,
+    body_rows: list[np.ndarray],
+) -> list[dict]:
+    """Run each sampled reference `refs[i]` (its own number of rows) under the joint_impedance
+    `impedance` on `plant`; one log dict per run, as `plant_loop` gives it. `shares[i]`: the
+    law's reference part along `refs[i]` (`ImpedancePlan.reference_share`); `xfrc`: the pushes
+    for the longest run's rows, or None; `body_rows[i]`: the rows whose body poses run i keeps."""
+    runs, dof, nominal = len(refs), robot.dof, impedance.model
+    lengths = [r[0].shape[0] for r in refs]
+    n = max(lengths)
+    hold, rate = control_hold(plant, h)
+    assert rate is None, "a joint_impedance has no torque-rate limit"
+    batch, gravity_batch = Batch(model, nsim=runs, nthread=1), Batch(nominal, nsim=runs, nthread=1)
+    _start(batch, model, index, plant, refs)
+    motors = contiguous_index(motor_ids(model, np.array([model.joint(j).id for j in robot.spec.joint_names])))
+    mq, md, dq, dd = index.motor_qpos, index.motor_dof, index.defl_qpos, index.defl_dof
+    nqa, nda = contiguous_index(robot.qpos_adr), contiguous_index(robot.dof_adr)
+
+    def padded(rows: list[np.ndarray]) -> np.ndarray:  # (n, runs, dof), a short run's last row repeated
+        return np.stack([np.concatenate([r, np.repeat(r[-1:], n - r.shape[0], 0)]) for r in rows], axis=1)
+
+    share = padded(shares)
+    noise = [measurement_noise(plant, m, dof, seed) for m in lengths]
+    noise_q, noise_qd = padded([z[0] for z in noise]), padded([z[1] for z in noise])
+    noisy = plant.noise_position > 0 or plant.noise_velocity > 0
+    res = plant.encoder_resolution
+    inv_res_a, res_a = np.full(dof, 1.0 / res if res > 0.0 else 0.0), np.full(dof, res)
+    friction = gaz_friction_fn(plant.identified, (runs, dof)) if plant.friction == "identified" else None
+
+    # Live (runs, ...) views of the batch's state rows and of the fields each step computes.
+    qpos, qvel, ctrl, applied = batch.qpos, batch.qvel, batch.ctrl, batch.qfrc_applied
+    qacc, frc_act, site_xpos, site_xmat = batch.qacc, batch.qfrc_actuator, batch.site_xpos, batch.site_xmat
+    xpos, xquat, warning = batch.xpos, batch.xquat, batch.warning
+    m_q, m_qd, d_q, d_qd = qpos[:, mq], qvel[:, md], qpos[:, dq], qvel[:, dd]
+    applied_m, ctrl_m = applied[:, md], ctrl[:, motors]
+    link_q, gravity = gravity_batch.qpos[:, nqa], gravity_batch.qfrc_bias[:, nda]
+    xfrc_applied = batch.xfrc_applied.reshape(runs, -1)
+    bad = sorted(int(w) for w in BAD_STATE)
+    counters = warning[:, bad[0] : bad[-1] + 1, 1]
+    seen = counters.tobytes()  # the counters as last read: a change is a run that went bad
+    sid = robot.ee_site_id
+
+    lqpos, lqvel, lqacc = (np.empty((n, runs, w)) for w in (model.nq, model.nv, model.nv))
+    ltau, lee, ee_mat = np.empty((n, runs, dof)), np.empty((n, runs, 3)), np.empty((n, runs, 9))
+    poses = [body_pose_arrays(rows.size, model.nbody) for rows in body_rows]
+    keep: dict[int, list[int]] = {}  # step -> the runs that keep their body poses there
+    for i, rows in enumerate(body_rows):
+        for r in rows.tolist():
+            keep.setdefault(r, []).append(i)
+    kept = [0] * runs
+    ends: dict[int, list[int]] = {}  # step -> the runs that end before it
+    for i, m in enumerate(lengths):
+        ends.setdefault(m, []).append(i)
+    done, diverged, texts = [0] * runs, [None] * runs, [None] * runs  # rows, where and why a run diverged
+    active = list(range(runs))
+    ids = None  # every run steps
+    k_ji, d_ji, gain = impedance.stiffness, impedance.damping, impedance.torque_gain
+    k_gear = plant.joint_stiffness
+    d_gear = plant.joint_damping if plant.joint_damping is not None else np.zeros(dof)
+    rest_gain = 1.0 - gain
+    q_s, qd_s, new, tmp, tau_j = (np.empty((runs, dof)) for _ in range(5))
+    step = batch.step
+    for k in range(n):
+        if k in ends:
+            active = [i for i in active if i not in ends[k]]
+            ids = active
+            for i in ends[k]:
+                done[i] = k
+        lqpos[k] = qpos
+        lqvel[k] = qvel
+        if k % hold == 0:
+            if noisy:
+                np.add(m_q, noise_q[k], q_s)
+                np.add(m_qd, noise_qd[k], qd_s)
+            else:
+                q_s[:], qd_s[:] = m_q, m_qd
+            if res > 0.0:
+                np.multiply(q_s, inv_res_a, q_s)
+                np.rint(q_s, q_s)
+                q_s *= res_a
+            np.add(m_q, d_q, link_q)  # gravity at the link angles, the impedance on the motor's
+            gravity_batch.forward(ids, _VELOCITY_STAGE)
+            np.multiply(k_ji, q_s, new)  # as plant_loop's, operation for operation
+            np.subtract(share[k], new, new)
+            np.subtract(new, np.multiply(d_ji, qd_s, tmp), new)
+            np.add(new, gravity, new)
+            np.multiply(k_gear, d_q, tau_j)
+            tau_j += np.multiply(d_gear, d_qd, tmp)
+            new *= gain
+            np.subtract(new, np.multiply(rest_gain, tau_j, tmp), ctrl_m)
+        if k == 0:
+            _prime(batch, model, ctrl)
+        if friction is not None:
+            friction(m_qd, applied_m)
+        if xfrc is not None:
+            xfrc_applied[:] = xfrc[k]
+        step(ids)
+        if counters.tobytes() != seen:
+            for i in [i for i in active if counters[i].any()]:
+                done[i], diverged[i], texts[i] = k, k, _divergence_text(warning[i])
+                active.remove(i)
+            ids, seen = active, counters.tobytes()
+        lqacc[k] = qacc
+        ltau[k] = frc_act[:, md]
+        lee[k] = site_xpos[:, sid]
+        ee_mat[k] = site_xmat[:, sid]
+        for i in keep.get(k, ()):
+            poses[i][0][kept[i]], poses[i][1][kept[i]] = xpos[i], xquat[i]
+            kept[i] += 1
+        if not active:
+            break
+    for i in active:
+        done[i] = lengths[i]
+    out = []
+    for i, (q_ref, qd_ref, qdd_ref) in enumerate(refs):
+        rows = done[i]
+        log = {"tau": ltau[:, i], "ee_pos": lee[:, i], "body_pos": poses[i][0], "body_quat": poses[i][1]}
+        log.update(link_and_motor_rows(index, lqpos[:, i], lqvel[:, i], lqacc[:, i]))
+        out.append(close_loop_log(log, ee_mat[:, i], (q_ref, qd_ref, qdd_ref), rows, diverged[i], texts[i]))
+    return out
+
+
+def _start(batch: Batch, model: mujoco.MjModel, index: PlantIndex, plant: PlantConfig, refs) -> None:
+    """Each run's state row as `plant_loop` starts it: at rest in static equilibrium, the link on
+    the reference (an impedance's motor reference holds the gear's sag)."""
+    start, scratch = replace(plant, link_sensing=True), mujoco.MjData(model)
+    for i, (q, qd, _) in enumerate(refs):
+        mujoco.mj_resetData(model, scratch)
+        set_initial_state(model, scratch, index, start, q[0], qd[0])
+        mujoco.mj_getState(model, scratch, batch.state[i], _STATE)
+
+
+def _prime(batch: Batch, model: mujoco.MjModel, ctrl: np.ndarray) -> None:
+    """`prime_actuators` on each run's state row: lag and delay line as if its first command had
+    always been applied."""
+    scratch = mujoco.MjData(model)
+    for i in range(batch.nsim):
+        mujoco.mj_setState(model, scratch, batch.state[i], _STATE)
+        prime_actuators(model, scratch, ctrl[i])
+        mujoco.mj_getState(model, scratch, batch.state[i], _STATE)
+
+
+def _divergence_text(counts: np.ndarray) -> str:
+    """MuJoCo's text of the first bad-state warning in one run's (warning, [lastinfo, number]) rows."""
+    for w in BAD_STATE:
+        lastinfo, number = counts[int(w)]
+        if number:
+            return f"{w.name}: {mujoco.mju_warningText(int(w), int(lastinfo))}"
+    return "a bad state"
