@@ -114,14 +114,8 @@ def impedance_lockstep(
     lqpos, lqvel, lqacc = (np.empty((n, runs, w)) for w in (model.nq, model.nv, model.nv))
     ltau, lee, ee_mat = np.empty((n, runs, dof)), np.empty((n, runs, 3)), np.empty((n, runs, 9))
     poses = [body_pose_arrays(rows.size, model.nbody) for rows in body_rows]
-    keep: dict[int, list[int]] = {}  # step -> the runs that keep their body poses there
-    for i, rows in enumerate(body_rows):
-        for r in rows.tolist():
-            keep.setdefault(r, []).append(i)
+    keep, ends = _by_step(body_rows), _by_step([np.array([m]) for m in lengths])
     kept = [0] * runs
-    ends: dict[int, list[int]] = {}  # step -> the runs that end before it
-    for i, m in enumerate(lengths):
-        ends.setdefault(m, []).append(i)
     done, diverged, texts = [0] * runs, [None] * runs, [None] * runs  # rows, where and why a run diverged
     active = list(range(runs))
     ids = None  # every run steps
@@ -183,11 +177,19 @@ def impedance_lockstep(
     for i in active:
         done[i] = lengths[i]
     out = []
-    for i, (q_ref, qd_ref, qdd_ref) in enumerate(refs):
-        rows = done[i]
+    for i, ref in enumerate(refs):
         log = {"tau": ltau[:, i], "ee_pos": lee[:, i], "body_pos": poses[i][0], "body_quat": poses[i][1]}
         log.update(link_and_motor_rows(index, lqpos[:, i], lqvel[:, i], lqacc[:, i]))
-        out.append(close_loop_log(log, ee_mat[:, i], (q_ref, qd_ref, qdd_ref), rows, diverged[i], texts[i]))
+        out.append(close_loop_log(log, ee_mat[:, i], ref, done[i], diverged[i], texts[i]))
+    return out
+
+
+def _by_step(rows: list[np.ndarray]) -> dict[int, list[int]]:
+    """step -> the runs i whose `rows[i]` hold it: where each keeps its body poses, or ends."""
+    out: dict[int, list[int]] = {}
+    for i, steps in enumerate(rows):
+        for k in steps.tolist():
+            out.setdefault(k, []).append(i)
     return out
 
 
