@@ -523,3 +523,28 @@ def test_logged_body_poses_are_the_bodies_frames_at_the_logged_angles(cfg):
         mujoco.mj_kinematics(panda.model, data)
         np.testing.assert_allclose(log.body_pos[k], data.xpos, atol=1e-9)
         np.testing.assert_allclose(np.abs(np.sum(log.body_quat[k] * data.xquat, axis=1)), 1.0, atol=1e-9)
+
+
+def test_logged_quaternions_are_mujocos_mat2quat_on_every_branch():
+    """`ee_quaternions` (all rows at once) against `mju_mat2Quat` row by row: random rotations, each
+    of its four branches' half-turns, the identity, and a degenerate (zero) matrix."""
+    from trajsim.sim.log import ee_quaternions
+
+    rng = np.random.default_rng(3)
+    quats = rng.normal(size=(4000, 4))
+    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
+    mats = np.full((quats.shape[0] + 7, 9), 7.0)  # the last row stays: a log cut short
+    for i, q in enumerate(quats):
+        mujoco.mju_quat2Mat(mats[i], q)
+    # Half-turns about x, y, z, the identity, a zero matrix and a scaled one (normalised as MuJoCo does).
+    diagonals = ((1, -1, -1), (-1, 1, -1), (-1, -1, 1), (1, 1, 1), (0, 0, 0), (1.5, 1.5, 1.5))
+    mats[-7:-1] = [np.diag(d).ravel() for d in diagonals]
+    rows = mats.shape[0] - 1
+    got = ee_quaternions(mats, rows)
+    want = np.zeros_like(got)
+    for i in range(rows):
+        mujoco.mju_mat2Quat(want[i], mats[i])
+    np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-15)
+    assert np.all(got[rows:] == 0.0)
+    branches = {int(np.argmax(np.abs(q))) for q in want[: quats.shape[0]]}
+    assert branches == {0, 1, 2, 3}

@@ -19,6 +19,7 @@ measurement noise from the seed; pushes and payloads are the scenario's, shared.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import replace
 
 import mujoco
@@ -81,7 +82,7 @@ def impedance_lockstep(
     n = max(lengths)
     hold, rate = control_hold(plant, h)
     assert rate is None, "a joint_impedance has no torque-rate limit"
-    batch, gravity_batch = Batch(model, nsim=runs, nthread=1), Batch(nominal, nsim=runs, nthread=1)
+    batch, gravity_batch = Batch(model, nsim=runs, nthread=1), Batch(_gravity_only(nominal), nsim=runs, nthread=1)
     _start(batch, model, index, plant, refs)
     motors = contiguous_index(motor_ids(model, np.array([model.joint(j).id for j in robot.spec.joint_names])))
     mq, md, dq, dd = index.motor_qpos, index.motor_dof, index.defl_qpos, index.defl_dof
@@ -128,7 +129,7 @@ def impedance_lockstep(
     for k in range(n):
         if k in ends:
             active = [i for i in active if i not in ends[k]]
-            ids = active
+            ids = np.array(active, np.int32)
             for i in ends[k]:
                 done[i] = k
         lqpos[k] = qpos
@@ -164,7 +165,7 @@ def impedance_lockstep(
             for i in [i for i in active if counters[i].any()]:
                 done[i], diverged[i], texts[i] = k, k, _divergence_text(warning[i])
                 active.remove(i)
-            ids, seen = active, counters.tobytes()
+            ids, seen = np.array(active, np.int32), counters.tobytes()
         lqacc[k] = qacc
         ltau[k] = frc_act[:, md]
         lee[k] = site_xpos[:, sid]
@@ -190,6 +191,17 @@ def _by_step(rows: list[np.ndarray]) -> dict[int, list[int]]:
     for i, steps in enumerate(rows):
         for k in steps.tolist():
             out.setdefault(k, []).append(i)
+    return out
+
+
+def _gravity_only(model: mujoco.MjModel) -> mujoco.MjModel:
+    """`model` with everything but gravity off (contacts, constraints, springs, dampers, actuation,
+    sensors): its ``qfrc_bias`` at zero velocity is the same g(q), bit for bit, at a third less cost
+    (tests/sim/test_lockstep.py)."""
+    out = copy.copy(model)
+    for name in mujoco.mjtDisableBit.__members__:
+        if name not in ("mjDSBL_GRAVITY", "mjNDISABLE"):
+            out.opt.disableflags |= int(mujoco.mjtDisableBit.__members__[name])
     return out
 
 

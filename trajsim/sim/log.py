@@ -57,15 +57,39 @@ def reference_rows(
     return True, q_ref, qd_ref, qdd_ref
 
 
-def ee_quaternions(ee_mat: np.ndarray, rows: int) -> np.ndarray:
-    """(n, 4) end-effector quaternions of the first `rows` logged rotation matrices (n, 9), the
-    conversion MuJoCo's framequat sensor does; done after a loop, not in it."""
-    import mujoco  # here: a SimLog is read (metrics, recordings) without MuJoCo
+MINVAL = 1e-15
+"""MuJoCo's mjMINVAL (mjmodel.h), below which `mju_normalize4` returns the unit quaternion."""
 
-    ee_quat = np.empty((ee_mat.shape[0], 4))
-    for k in range(rows):
-        mujoco.mju_mat2Quat(ee_quat[k], ee_mat[k])
-    return ee_quat
+
+def ee_quaternions(ee_mat: np.ndarray, rows: int) -> np.ndarray:
+    """(n, 4) end-effector quaternions of the first `rows` logged rotation matrices (n, 9), as
+    MuJoCo's `mju_mat2Quat` converts one (engine_util_spatial.c: the largest of w, x, y, z first,
+    then normalised), for all rows at once after a loop: calling it row by row costs ~1 us a row,
+    a tenth of the step it logs (tests/sim/test_sim.py checks it against MuJoCo's, every branch)."""
+    m = ee_mat[:rows].T  # (9, rows)
+    quat = np.zeros((4, ee_mat.shape[0]))
+    q = quat[:, :rows]
+    trace = m[0] + m[4] + m[8]
+    cases = (
+        (trace > 0, 0, 1.0 + m[0] + m[4] + m[8], (m[7] - m[5], m[2] - m[6], m[3] - m[1]), (1, 2, 3)),
+        ((m[0] > m[4]) & (m[0] > m[8]), 1, 1.0 + m[0] - m[4] - m[8], (m[7] - m[5], m[1] + m[3], m[2] + m[6]),
+         (0, 2, 3)),
+        (m[4] > m[8], 2, 1.0 - m[0] + m[4] - m[8], (m[2] - m[6], m[1] + m[3], m[5] + m[7]), (0, 1, 3)),
+        (np.ones(rows, bool), 3, 1.0 - m[0] - m[4] + m[8], (m[3] - m[1], m[2] + m[6], m[5] + m[7]),
+         (0, 1, 2)),
+    )  # fmt: skip
+    left = np.ones(rows, bool)
+    for test, big, square, others, where in cases:
+        pick = left & test
+        left &= ~test
+        q[big, pick] = 0.5 * np.sqrt(square[pick])
+        for value, i in zip(others, where, strict=True):
+            q[i, pick] = 0.25 * value[pick] / q[big, pick]
+    norm = np.sqrt((q[0] * q[0] + q[1] * q[1]) + (q[2] * q[2] + q[3] * q[3]))  # mju_normalize4's
+    scale = np.where(np.abs(norm - 1.0) > MINVAL, 1.0 / np.where(norm < MINVAL, 1.0, norm), 1.0)
+    q *= scale
+    q[:, norm < MINVAL] = np.array([[1.0], [0.0], [0.0], [0.0]])
+    return quat.T.copy()
 
 
 def close_loop_log(
