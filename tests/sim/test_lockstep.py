@@ -26,6 +26,23 @@ def panda():
     return load_robot("panda")
 
 
+@pytest.fixture
+def batches(monkeypatch) -> list[str]:
+    """The lockstep loops `simulate_many` called, by name: a check that the runs did share a batch."""
+    from trajsim.plant import run
+
+    called: list[str] = []
+    for name in ("impedance_lockstep", "drive_lockstep"):
+        loop = getattr(run, name)
+
+        def spy(*args, _loop=loop, _name=name, **kwargs):
+            called.append(_name)
+            return _loop(*args, **kwargs)
+
+        monkeypatch.setattr(run, name, spy)
+    return called
+
+
 def plant_of(robot, table: dict):
     where = str(robot.spec.sidecar)
     return resolve_plant(
@@ -68,7 +85,7 @@ def assert_same_logs(one, many) -> None:
     [{"preset": "realistic"}, {"preset": "realistic", "sensor_noise": {}, "encoder_resolution": 0.0}],
     ids=["realistic", "noise and quantisation off"],
 )
-def test_runs_in_lockstep_are_the_runs_one_by_one(panda, table):
+def test_runs_in_lockstep_are_the_runs_one_by_one(panda, table, batches):
     plant = plant_of(panda, table)
     refs, durations = moves(panda)
     kw = {"plant": plant, "seed": 11, "pose_rate_hz": POSE_RATE_HZ}
@@ -76,6 +93,7 @@ def test_runs_in_lockstep_are_the_runs_one_by_one(panda, table):
     many = simulate_many(panda, refs, JI, durations_s=durations, **kw)
     assert_same_logs(one, many)
     assert [log.t.size for log in many] == [601, 457, 713]  # each its own length
+    assert batches == ["impedance_lockstep"]
 
 
 def test_pushes_and_payloads_are_every_runs(panda):
@@ -138,15 +156,40 @@ def test_the_others_run_on_after_one_diverges(panda):
             np.testing.assert_allclose(t[key][: t["rows"]], a[key][: a["rows"]], rtol=0.0, atol=ATOL * 1e3)
 
 
-def test_what_cannot_share_a_batch_runs_one_by_one(panda):
-    """A servo, an online generator among the references, or one reference: `simulate` each."""
+DRIVES = [
+    ControllerConfig("servo"),
+    ControllerConfig("servo", ki=[50.0] * 7),
+    ControllerConfig("pid_feedforward"),
+]
+
+
+@pytest.mark.parametrize("controller", DRIVES, ids=["servo", "servo P-PI", "pid_feedforward"])
+def test_a_drives_runs_in_lockstep_are_its_runs_one_by_one(panda, controller, batches):
+    """The servo's cascade as the motor PID (its integral in the plugin's state, one per run), and
+    a user's PID under the robot's rules: the lean drive loop's numbers, run by run."""
+    table = {"preset": "realistic"}
+    if controller.kind == "pid_feedforward":  # the torque-rate limit needs the general loop: off
+        table["torque_rate_limit"] = 0.0
+    plant = plant_of(panda, table)
+    refs, durations = moves(panda)
+    push = Push("link5", np.array([0.0, 20.0, 0.0]), 0.2, 0.05, np.zeros(3), 0.01)
+    kw = {"plant": plant, "seed": 7, "pose_rate_hz": POSE_RATE_HZ, "disturbances": [push]}
+    one = [simulate(panda, r, controller, duration_s=d, **kw) for r, d in zip(refs, durations, strict=True)]
+    many = simulate_many(panda, refs, controller, durations_s=durations, **kw)
+    assert_same_logs(one, many)
+    assert batches == ["drive_lockstep"]
+
+
+def test_what_cannot_share_a_batch_runs_one_by_one(panda, batches):
+    """A computed torque, an online generator among the references, or one reference: `simulate` each."""
     plant = plant_of(panda, {"preset": "realistic"})
     refs, durations = moves(panda)
-    servo = ControllerConfig("servo")
-    one = [simulate(panda, r, servo, duration_s=d, plant=plant) for r, d in zip(refs, durations, strict=True)]
-    assert_same_logs(one, simulate_many(panda, refs, servo, durations_s=durations, plant=plant))
+    ct = ControllerConfig("computed_torque", kp=400.0, kd=40.0)
+    one = [simulate(panda, r, ct, duration_s=d, plant=plant) for r, d in zip(refs, durations, strict=True)]
+    assert_same_logs(one, simulate_many(panda, refs, ct, durations_s=durations, plant=plant))
     single = simulate_many(panda, refs[:1], JI, durations_s=durations[:1], plant=plant)
     assert_same_logs([simulate(panda, refs[0], JI, duration_s=durations[0], plant=plant)], single)
+    assert batches == []
     with pytest.raises(ValueError, match="2 references but 3 durations"):
         simulate_many(panda, refs[:2], JI, durations_s=durations, plant=plant)
     with pytest.raises(ValueError, match="duration_s"):

@@ -2,10 +2,9 @@
 
 Planning comes first for every planner, so bad input is reported before any
 simulation starts. Then each planner is simulated and measured in turn; a
-diverged or failed planner is recorded as such and the others still run. Under a
-joint_impedance on an elastic plant the planners' trajectories are simulated together
-first (`simulate_many`: the same numbers, the law's per-step cost shared), then measured
-in turn.
+diverged or failed planner is recorded as such and the others still run. On a
+realistic plant the planners' trajectories are simulated together first (`simulate_many`:
+the same numbers, the per-step loop's cost shared), then measured in turn.
 """
 
 from __future__ import annotations
@@ -266,11 +265,12 @@ def _simulate(scenario: Scenario, robot: Robot, planned: Planned, reference: Any
 
 
 def in_lockstep(scenario: Scenario, robot: Robot, planned: dict[str, Planned]) -> dict[str, Simulated]:
-    """The planners whose trajectories a joint_impedance on an elastic plant simulates together
-    (`simulate_many`), by label; the rest (online generators, references that fail, any other
-    controller or plant) run alone in `run_planner`, which then reports their errors."""
+    """The planners whose trajectories a realistic plant simulates together (`simulate_many`: in
+    lockstep where the controller's per-step loop allows it), by label; the rest (online
+    generators, references that fail, the ideal arm) run alone in `run_planner`, which then
+    reports their errors."""
     plant = scenario_plant(scenario, robot.spec)
-    if scenario.controller.kind != "joint_impedance" or plant is None or not plant.elastic:
+    if plant is None:
         return {}
     ready: dict[str, tuple] = {}
     for item in planned.values():

@@ -1,5 +1,6 @@
-"""A scenario's joint_impedance runs on one elastic plant, stepped in lockstep: the law on (N, dof)
-arrays, the N simulations stepped by MuJoCo's `mujoco.batch.Batch`.
+"""A scenario's runs on one realistic plant, stepped in lockstep: a joint_impedance's law, or a
+drive's sensing and friction (servo, pid_feedforward), on (N, dof) arrays, the N simulations
+stepped by MuJoCo's `mujoco.batch.Batch`.
 
 Why: per step a joint_impedance's law is about thirty numpy calls on 7-element arrays, and each
 costs numpy's call overhead (~0.5 us), not its arithmetic; together they cost more than the
@@ -10,9 +11,10 @@ MjData each would, and binds their state as live (N, ...) arrays, so nothing is 
 scattered per step; the controller's gravity is a second `Batch` of its model (`forward` to the
 velocity stage: ``qfrc_bias`` at zero velocity).
 
-The numbers are `plant_loop`'s, operation for operation and in the same order (the law, the
-sensing's noise and quantisation, Gaz et al.'s friction, the prime of the lag and delay line):
-tests/plant/test_lockstep.py checks every logged row against it. Each run keeps its own length
+The numbers are `plant_loop`'s (`drive_loop`'s for a drive), operation for operation and in the
+same order (the law, the sensing's noise and quantisation, Gaz et al.'s friction, the prime of the
+lag and delay line): tests/sim/test_lockstep.py checks every logged row against them. The PID
+plugin keeps its integral in ``plugin_state``, part of each run's state row. Each run keeps its own length
 (a simulation that has reached its last row, or diverged, is no longer stepped) and its own
 measurement noise from the seed; pushes and payloads are the scenario's, shared.
 """
@@ -34,30 +36,30 @@ from trajsim.sim.controllers import motor_ids
 from trajsim.sim.dynamics import contiguous_index
 from trajsim.sim.joint_impedance import ImpedancePlan
 from trajsim.sim.log import body_pose_arrays, close_loop_log
-from trajsim.sim.pid_rollout import BAD_STATE
+from trajsim.sim.pid_rollout import BAD_STATE, PidVariant
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _VELOCITY_STAGE = mujoco.mjtStage.mjSTAGE_VEL
 
 
-def lockstep_applies(
-    robot, model: mujoco.MjModel, index: PlantIndex, plant: PlantConfig | None, impedance, runs: int
-) -> bool:
-    """Whether `impedance_lockstep` runs these: two or more sampled references under a
-    joint_impedance on an elastic plant with no torque-rate limit (the robot's own controller
-    has none), its addresses evenly spaced (live views of the batch's rows, not copies)."""
-    if (
-        runs < 2
-        or impedance is None
-        or plant is None
-        or not plant.elastic
-        or plant.torque_rate_limit is not None
-    ):
+def impedance_lockstep_applies(robot, model: mujoco.MjModel, index: PlantIndex, plant: PlantConfig) -> bool:
+    """Whether `impedance_lockstep` runs a joint_impedance on `plant`: elastic, with no torque-rate
+    limit (the robot's own controller has none), its addresses evenly spaced (live views of the
+    batch's rows, not copies)."""
+    if not plant.elastic or plant.torque_rate_limit is not None:
         return False
     motors = contiguous_index(motor_ids(model, np.array([model.joint(j).id for j in robot.spec.joint_names])))
     addresses = (index.motor_qpos, index.motor_dof, index.defl_qpos, index.defl_dof, motors)
     nominal = (contiguous_index(robot.qpos_adr), contiguous_index(robot.dof_adr))
     return all(isinstance(a, slice) for a in (*addresses, *nominal))
+
+
+def drive_lockstep_applies(variant: PidVariant, index: PlantIndex) -> bool:
+    """Whether `drive_lockstep` runs a drive's PID variant (once `drive_loop_applies`): its motor
+    addresses evenly spaced and its PID actuators adjacent (live views of the batch's rows)."""
+    pids = variant.pids
+    adjacent = np.array_equal(pids, pids[0] + np.arange(pids.size))
+    return adjacent and isinstance(index.motor_qpos, slice) and isinstance(index.motor_dof, slice)
 
 
 def impedance_lockstep(
@@ -82,18 +84,17 @@ def impedance_lockstep(
     n = max(lengths)
     hold, rate = control_hold(plant, h)
     assert rate is None, "a joint_impedance has no torque-rate limit"
-    batch, gravity_batch = Batch(model, nsim=runs, nthread=1), Batch(_gravity_only(nominal), nsim=runs, nthread=1)
-    _start(batch, model, index, plant, refs)
+    batch = Batch(model, nsim=runs, nthread=1)
+    gravity_batch = Batch(_gravity_only(nominal), nsim=runs, nthread=1)
+    # An impedance starts with the link on the reference (its motor reference holds the gear's sag).
+    _start(batch, model, index, replace(plant, link_sensing=True), [(q[0], qd[0]) for q, qd, _ in refs])
     motors = contiguous_index(motor_ids(model, np.array([model.joint(j).id for j in robot.spec.joint_names])))
     mq, md, dq, dd = index.motor_qpos, index.motor_dof, index.defl_qpos, index.defl_dof
     nqa, nda = contiguous_index(robot.qpos_adr), contiguous_index(robot.dof_adr)
 
-    def padded(rows: list[np.ndarray]) -> np.ndarray:  # (n, runs, dof), a short run's last row repeated
-        return np.stack([np.concatenate([r, np.repeat(r[-1:], n - r.shape[0], 0)]) for r in rows], axis=1)
-
-    share = padded(shares)
+    share = _padded(shares, n)
     noise = [measurement_noise(plant, m, dof, seed) for m in lengths]
-    noise_q, noise_qd = padded([z[0] for z in noise]), padded([z[1] for z in noise])
+    noise_q, noise_qd = _padded([z[0] for z in noise], n), _padded([z[1] for z in noise], n)
     noisy = plant.noise_position > 0 or plant.noise_velocity > 0
     res = plant.encoder_resolution
     inv_res_a, res_a = np.full(dof, 1.0 / res if res > 0.0 else 0.0), np.full(dof, res)
@@ -185,6 +186,103 @@ def impedance_lockstep(
     return out
 
 
+def drive_lockstep(
+    model: mujoco.MjModel,
+    variant: PidVariant,
+    index: PlantIndex,
+    plant: PlantConfig,
+    starts: list[tuple[np.ndarray, np.ndarray]],
+    rows: list[np.ndarray],
+    noise_q: list[np.ndarray],
+    xfrc: np.ndarray | None,
+    body_rows: list[np.ndarray],
+) -> list[dict]:
+    """`drive_loop` of each run in lockstep: run i from `starts[i]` (`set_initial_state`'s angles
+    and velocities) through its command rows `rows[i]` (`command_rows`: its own length) with its
+    sensed angles' noise `noise_q[i]`; one log dict per run, as `drive_loop` gives it."""
+    runs, dof = len(rows), noise_q[0].shape[1]
+    lengths = [r.shape[0] for r in rows]
+    n = max(lengths)
+    batch = Batch(model, nsim=runs, nthread=1)
+    _start(batch, model, index, plant, starts)
+    command, noise = _padded(rows, n), _padded(noise_q, n)
+    mq, md = index.motor_qpos, index.motor_dof
+    res = plant.encoder_resolution
+    inv_res_a, res_a = np.full(dof, 1.0 / res if res > 0.0 else 0.0), np.full(dof, res)
+    friction = gaz_friction_fn(plant.identified, (runs, dof)) if plant.friction == "identified" else None
+    width = variant.ee_quat_adr + 4  # tau, ee_pos, ee_quat: the variant's first sensors
+    qpos, qvel, ctrl, applied = batch.qpos, batch.qvel, batch.ctrl, batch.qfrc_applied
+    qacc, sens, warning = batch.qacc, batch.sensordata[:, :width], batch.warning
+    xpos, xquat = batch.xpos, batch.xquat
+    motor_q, motor_qd, applied_m = qpos[:, mq], qvel[:, md], applied[:, md]
+    ctrl_p = ctrl[:, variant.pids[0] : variant.pids[-1] + 1]
+    xfrc_applied = batch.xfrc_applied.reshape(runs, -1)
+    bad = sorted(int(w) for w in BAD_STATE)
+    counters = warning[:, bad[0] : bad[-1] + 1, 1]
+    seen = counters.tobytes()
+    lqpos, lqvel, lqacc = (np.empty((n, runs, w)) for w in (model.nq, model.nv, model.nv))
+    lsens = np.empty((n, runs, width))
+    poses = [body_pose_arrays(r.size, model.nbody) for r in body_rows]
+    keep, ends = _by_step(body_rows), _by_step([np.array([m]) for m in lengths])
+    kept = [0] * runs
+    done, diverged, texts = [0] * runs, [None] * runs, [None] * runs
+    active, ids = list(range(runs)), None
+    x, t = np.empty((runs, dof)), np.empty((runs, dof))
+    step = batch.step
+    for k in range(n):
+        if k in ends:
+            active = [i for i in active if i not in ends[k]]
+            ids = np.array(active, np.int32)
+            for i in ends[k]:
+                done[i] = k
+        lqpos[k] = qpos
+        lqvel[k] = qvel
+        ctrl[:] = command[k]
+        if res > 0.0:  # the sensed angle's rounding: setpoint - (Q(x) - x), x = q + n, as drive_loop's
+            np.add(motor_q, noise[k], x)
+            np.multiply(x, inv_res_a, t)
+            np.rint(t, t)
+            t *= res_a
+            t -= x
+            ctrl_p -= t
+        if k == 0:
+            _prime(batch, model, ctrl)
+        if friction is not None:
+            friction(motor_qd, applied_m)
+        if xfrc is not None:
+            xfrc_applied[:] = xfrc[k]
+        step(ids)
+        if counters.tobytes() != seen:
+            for i in [i for i in active if counters[i].any()]:
+                done[i], diverged[i], texts[i] = k, k, _divergence_text(warning[i])
+                active.remove(i)
+            ids, seen = np.array(active, np.int32), counters.tobytes()
+        lqacc[k] = qacc
+        lsens[k] = sens
+        for i in keep.get(k, ()):
+            poses[i][0][kept[i]], poses[i][1][kept[i]] = xpos[i], xquat[i]
+            kept[i] += 1
+        if not active:
+            break
+    for i in active:
+        done[i] = lengths[i]
+    out = []
+    for i in range(runs):
+        s = lsens[:, i]
+        log = {"tau": s[:, variant.tau_adr], "ee_pos": s[:, variant.ee_pos_adr : variant.ee_pos_adr + 3]}
+        log["ee_quat"] = s[:, variant.ee_quat_adr : variant.ee_quat_adr + 4]
+        log.update(link_and_motor_rows(index, lqpos[:, i], lqvel[:, i], lqacc[:, i]))
+        log.update(body_pos=poses[i][0], body_quat=poses[i][1], rows=done[i], diverged_k=diverged[i])
+        log["divergence"] = texts[i]
+        out.append(log)
+    return out
+
+
+def _padded(rows: list[np.ndarray], n: int) -> np.ndarray:
+    """(n, runs, width): each run's rows, a short run's last row repeated (never read)."""
+    return np.stack([np.concatenate([r, np.repeat(r[-1:], n - r.shape[0], 0)]) for r in rows], axis=1)
+
+
 def _by_step(rows: list[np.ndarray]) -> dict[int, list[int]]:
     """step -> the runs i whose `rows[i]` hold it: where each keeps its body poses, or ends."""
     out: dict[int, list[int]] = {}
@@ -205,13 +303,13 @@ def _gravity_only(model: mujoco.MjModel) -> mujoco.MjModel:
     return out
 
 
-def _start(batch: Batch, model: mujoco.MjModel, index: PlantIndex, plant: PlantConfig, refs) -> None:
-    """Each run's state row as `plant_loop` starts it: at rest in static equilibrium, the link on
-    the reference (an impedance's motor reference holds the gear's sag)."""
-    start, scratch = replace(plant, link_sensing=True), mujoco.MjData(model)
-    for i, (q, qd, _) in enumerate(refs):
+def _start(batch: Batch, model: mujoco.MjModel, index: PlantIndex, plant: PlantConfig, starts) -> None:
+    """Each run's state row as its loop alone starts it: at rest in static equilibrium at
+    `starts[i]` = (sensed angles, velocities) (`set_initial_state`)."""
+    scratch = mujoco.MjData(model)
+    for i, (q0, qd0) in enumerate(starts):
         mujoco.mj_resetData(model, scratch)
-        set_initial_state(model, scratch, index, start, q[0], qd[0])
+        set_initial_state(model, scratch, index, plant, q0, qd0)
         mujoco.mj_getState(model, scratch, batch.state[i], _STATE)
 
 

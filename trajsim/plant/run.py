@@ -18,7 +18,12 @@ import numpy as np
 
 from trajsim.plant.config import PlantConfig
 from trajsim.plant.drive_loop import command_rows, drive_loop, drive_loop_applies
-from trajsim.plant.lockstep import impedance_lockstep, lockstep_applies
+from trajsim.plant.lockstep import (
+    drive_lockstep,
+    drive_lockstep_applies,
+    impedance_lockstep,
+    impedance_lockstep_applies,
+)
 from trajsim.plant.loop import measurement_noise, plant_loop
 from trajsim.plant.model import plant_index, plant_model, prime_actuators, set_initial_state
 from trajsim.sim.controllers import ControllerConfig
@@ -138,6 +143,7 @@ def run_plant(
 
 def run_plant_many(
     robot: Robot,
+    nominal: mujoco.MjModel,
     controller: ControllerConfig,
     references: Sequence[Trajectory],
     disturbances: Sequence[Disturbance],
@@ -146,20 +152,45 @@ def run_plant_many(
     plant: PlantConfig,
     seed: int,
     body_rows: Sequence[np.ndarray],
-    impedance: ImpedancePlan,
+    stiffness: np.ndarray | None = None,
+    impedance: ImpedancePlan | None = None,
 ) -> list[dict] | None:
-    """The log dicts of `references` (run i `lengths[i]` rows, its body poses at `body_rows[i]`)
-    under one joint_impedance on `plant`, in lockstep (`trajsim.plant.lockstep`); None where
-    `lockstep_applies` says the runs cannot share one batch (the caller runs them one by one)."""
-    model = add_payloads(_plant_model(robot, plant, h), [d for d in disturbances if isinstance(d, Payload)])
+    """The log dicts of two or more `references` (run i `lengths[i]` rows, its body poses at
+    `body_rows[i]`) under one controller on `plant`, in lockstep (`trajsim.plant.lockstep`): a
+    joint_impedance, or a drive's PID where `run_plant` would take the lean drive loop. None where
+    they cannot share one batch (the caller runs them one by one with `run_plant`)."""
+    if len(references) < 2:
+        return None
+    payloads = [d for d in disturbances if isinstance(d, Payload)]
+    refs = [reference_samples(r, np.arange(m) * h) for r, m in zip(references, lengths, strict=True)]
+    if impedance is not None:
+        model = add_payloads(_plant_model(robot, plant, h), payloads)
+        index = plant_index(model, robot.spec.joint_names)
+        if not impedance_lockstep_applies(robot, model, index, plant):
+            return None
+        xfrc = push_schedule(model, [d for d in disturbances if isinstance(d, Push)], max(lengths), h)
+        shares = [impedance.reference_share(robot, *ref) for ref in refs]
+        return impedance_lockstep(robot, model, index, plant, impedance, refs, shares, xfrc, h, seed,
+                                  list(body_rows))  # fmt: skip
+    if controller.kind != "pid_feedforward" or plant.torque_rate_limit is not None:
+        return None
+    if not plant.per_step or not drive_loop_applies(plant, h, online=False):
+        return None  # all MuJoCo's (one rollout a run), or the general loop's
+    variant = pid_variant(robot, controller, h, plant)
+    model = add_payloads(variant.model, payloads)
     index = plant_index(model, robot.spec.joint_names)
-    if controller.kind != "joint_impedance" or not lockstep_applies(
-        robot, model, index, plant, impedance, len(references)
-    ):
+    if not drive_lockstep_applies(variant, index):
         return None
     xfrc = push_schedule(model, [d for d in disturbances if isinstance(d, Push)], max(lengths), h)
-    refs = [reference_samples(r, np.arange(m) * h) for r, m in zip(references, lengths, strict=True)]
-    shares = [impedance.reference_share(robot, *ref) for ref in refs]
-    return impedance_lockstep(
-        robot, model, index, plant, impedance, refs, shares, xfrc, h, seed, list(body_rows)
-    )
+    kd = controller.gains(robot.dof)[1]
+    starts, rows, noise_q = [], [], []
+    for ref, m in zip(refs, lengths, strict=True):
+        ff, setpoint = _motor_commands(robot, nominal, ref, kd, stiffness, h)
+        noise = measurement_noise(plant, m, robot.dof, seed)
+        rows.append(command_rows(variant, model.nu, ff, setpoint, kd, noise))
+        starts.append((setpoint[0], ref[1][0]))
+        noise_q.append(noise[0])
+    outs = drive_lockstep(model, variant, index, plant, starts, rows, noise_q, xfrc, list(body_rows))
+    for out, ref in zip(outs, refs, strict=True):
+        out["q_ref"], out["qd_ref"], out["qdd_ref"] = ref
+    return outs

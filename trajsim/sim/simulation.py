@@ -110,9 +110,10 @@ def simulate_many(
     pose_rate_hz: float | None = None,
 ) -> list[SimLog]:
     """`simulate` of each reference for its duration, under one controller, plant and disturbances:
-    the same logs, number for number. A scenario's planners under a joint_impedance on an elastic
-    plant run in lockstep (`trajsim.plant.lockstep`: the law's numpy calls shared by the runs),
-    each log's ``wall_time_s`` then the batch's over its runs; anything else runs one by one.
+    the same logs, number for number. On a realistic plant, trajectories under a joint_impedance
+    (elastic joints), or a servo or pid_feedforward that needs the drive loop, run in lockstep
+    (`trajsim.plant.lockstep`: the per-step numpy calls shared by the runs), each log's
+    ``wall_time_s`` then the batch's over its runs; anything else runs one by one.
 
     Raises:
         ValueError: as `simulate`, for any of the runs, before any runs.
@@ -124,13 +125,12 @@ def simulate_many(
     for reference, duration_s in zip(references, durations_s, strict=True):
         _checked(robot, reference, duration_s, timestep_s, disturbances)
     nominal = _with_timestep(robot.model, h)
-    run_controller, nominal, run_plant_config, _, impedance = _as_run(robot, controller, nominal, plant, h)
-    sampled = all(isinstance(r, Trajectory) for r in references)
-    if sampled and impedance is not None and run_plant_config is not None:
+    run_controller, nominal, on, stiffness, impedance = _as_run(robot, controller, nominal, plant, h)
+    if on is not None and all(isinstance(r, Trajectory) for r in references):
         lengths = [round(d / h) + 1 for d in durations_s]
         outs = run_plant_many(
-            robot, run_controller, references, disturbances, lengths, h, run_plant_config, seed,
-            [kept_pose_rows(m, h, pose_rate_hz) for m in lengths], impedance,
+            robot, nominal, run_controller, references, disturbances, lengths, h, on, seed,
+            [kept_pose_rows(m, h, pose_rate_hz) for m in lengths], stiffness, impedance,
         )  # fmt: skip
         if outs is not None:
             wall = (perf_counter() - wall0) / len(references)
