@@ -11,10 +11,10 @@ and viscous friction, lag, delay) against a bare rollout of that model (target >
 torque-rate limit: per-step Python) against a bare `mj_step` + `mj_inverse` loop on the same
 plant (target >= 0.5). `plant_servo` and `plant_joint_impedance`, the robot's own controllers
 on the whole realistic preset (per-step Python: Gaz friction, noise), against a bare Python
-`mj_step` loop of the model each runs (target >= 0.5): the servo one run, the joint_impedance a
-scenario's six runs in lockstep (`simulate_many`, as `trajsim run` runs them) against six bare
-loops, and `plant_joint_impedance_one_run` one run alone (no target: its law's numpy calls are
-not shared, `trajsim.plant.lockstep`).
+`mj_step` loop of the model each runs (target >= 0.5): a scenario's six runs in lockstep
+(`simulate_many`, as `trajsim run` runs them) against six bare loops, and, for the record,
+`plant_servo_one_run` and `plant_joint_impedance_one_run`, one run alone (no target: its per-step
+numpy calls are not shared, `trajsim.plant.lockstep`).
 
 `simulate` keeps the body poses at the recording's rate (`POSE_RATE_HZ`), as `trajsim run` does;
 everything else it logs (angles, speeds, torques, the end effector) at every step.
@@ -219,20 +219,18 @@ def main() -> dict:
     # model each runs: the servo's PID variant (plant plus plugin actuators), the plain plant model.
     servo_pid = servo_as_pid(robot, robot.model, ControllerConfig("servo"), full, h)[0]
     servo_model = pid_variant(robot, servo_pid, h, full).model
-    servo = ControllerConfig("servo")
-    t_sim = _best(lambda: _run(robot, ref, servo, plant=full))
-    t_bare = _best(lambda: _bare_step(servo_model, full, robot, n))
-    out["plant_servo"] = _row(n, t_sim, t_bare)
-    # A joint_impedance runs a scenario's planners in lockstep (`simulate_many`): six moves, as
-    # the realistic scenarios compare, against six bare loops; and one run alone, for the record.
-    ji = ControllerConfig("joint_impedance")
+    # The robot's own controllers run a scenario's planners in lockstep (`simulate_many`): six
+    # moves, as the realistic scenarios compare, against six bare loops of the model each runs;
+    # and one run alone, for the record.
     moves = [_quintic(robot.home, robot.home + np.linspace(a, -a, 7), DURATION_S) for a in LOCKSTEP_SIZES]
-    t_sim = _best(lambda: _run_many(robot, moves, ji, full))
-    t_bare = _best(lambda: [_bare_step(pmodel, full, robot, n) for _ in moves])
-    out["plant_joint_impedance"] = _row(n * len(moves), t_sim, t_bare)
-    t_sim = _best(lambda: _run(robot, ref, ji, plant=full))
-    t_bare = _best(lambda: _bare_step(pmodel, full, robot, n))
-    out["plant_joint_impedance_one_run"] = _row(n, t_sim, t_bare)
+    for kind, model in (("servo", servo_model), ("joint_impedance", pmodel)):
+        ctl = ControllerConfig(kind)
+        t_sim = _best(lambda ctl=ctl: _run_many(robot, moves, ctl, full))
+        t_bare = _best(lambda model=model: [_bare_step(model, full, robot, n) for _ in moves])
+        out[f"plant_{kind}"] = _row(n * len(moves), t_sim, t_bare)
+        t_sim = _best(lambda ctl=ctl: _run(robot, ref, ctl, plant=full))
+        t_bare = _best(lambda model=model: _bare_step(model, full, robot, n))
+        out[f"plant_{kind}_one_run"] = _row(n, t_sim, t_bare)
 
     targets = (
         ("pid_feedforward", 0.8),
@@ -242,7 +240,7 @@ def main() -> dict:
         ("plant_servo", 0.5),
         ("plant_joint_impedance", 0.5),
     )
-    for name, target in (*targets, ("plant_joint_impedance_one_run", None)):
+    for name, target in (*targets, ("plant_servo_one_run", None), ("plant_joint_impedance_one_run", None)):
         r = out[name]
         goal = "one run alone: no target" if target is None else f"target >= {target}"
         print(
