@@ -162,6 +162,7 @@ LONG_FUNCTIONS = {
     "plant/drive_loop.py:drive_loop",  # the lean drive loop of servo and pid_feedforward, the same reason
     "sim/simulation.py:_python_loop",
     "plant/lockstep.py:impedance_lockstep",  # a joint_impedance over runs in lockstep, the same reason
+    "plant/lockstep.py:drive_lockstep",  # a drive's lean loop over runs in lockstep, the same reason
     # The quaternion DMP's Heun integration: one loop of scalar algebra kept inline for speed.
     "planners/dmp/_quat_heun.py:heun_steps",
     # The double-S root cases, one case analysis: left to the double_s speed work rewriting it.
