@@ -311,3 +311,59 @@ def test_rigid_arm_energy_is_the_potential_energy_gained_and_it_settles_at_once(
     assert "jerk sim" in left_out and max(len(line) for line in narrow.splitlines()) <= 90
     never = replace(r, metrics=replace(m, settling_time_s=None))
     assert "never" in format_table(replace(result, planners={"quintic": never}))
+
+
+
+REALISTIC = (
+    BASE.replace('kind = "computed_torque"\nkp = 400.0\nkd = 40.0', 'kind = "{kind}"')
+    .replace("[task]", '[plant]\npreset = "realistic"\n[task]')
+    .replace("times = [0.0, 2.0]", "times = [0.0, 0.6]")
+    + '\n[[planners]]\nkind = "cubic"\n[[planners]]\nkind = "double_s"\nduration = 0.8\n'
+    + '[[planners]]\nkind = "dmp"\ndemo_from = "cubic"\n'  # online: it runs alone
+)
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for key, value in d.items():
+        if isinstance(value, dict):
+            out |= _flat(value, f"{prefix}{key}.")
+        else:
+            out[prefix + key] = value
+    return out
+
+
+@pytest.mark.parametrize("kind", ["joint_impedance", "servo"])
+def test_a_realistic_scenarios_planners_read_the_same_together_and_alone(
+    tmp_path: Path, kind: str, monkeypatch
+) -> None:
+    """`run_scenario` simulates a realistic scenario's trajectories together (`in_lockstep`); each
+    planner's status, events and metrics are what it gets run alone (`only`)."""
+    from trajsim.plant import run
+
+    loop = "impedance_lockstep" if kind == "joint_impedance" else "drive_lockstep"
+    batches: list[int] = []
+    real = getattr(run, loop)
+    monkeypatch.setattr(run, loop, lambda *a, **k: batches.append(1) or real(*a, **k))
+    path = tmp_path / "s.toml"
+    path.write_text(textwrap.dedent(REALISTIC.replace("{kind}", kind)))
+    scenario = load_scenario(path)
+    _, together = run_scenario(scenario)
+    assert set(together.planners) == {"quintic", "cubic", "double_s", "dmp"}
+    assert batches == [1]  # the three trajectories together; the DMP, online, alone
+    for label, result in together.planners.items():
+        _, alone = run_scenario(scenario, only=[label])
+        single = alone.planners[label]
+        assert (result.status, result.error) == (single.status, single.error), label
+        assert [e.text for e in result.events] == [e.text for e in single.events], label
+        got, want = _flat(result.metrics.to_dict()), _flat(single.metrics.to_dict())
+        assert got.keys() == want.keys()
+        assert got["planning_time_ms"] > 0.0  # the planner's own, kept through the batch
+        for key, value in want.items():
+            if key.endswith("_ms") or "per_s" in key:
+                continue  # the machine's, not the run's
+            if isinstance(value, float) and np.isfinite(value):
+                assert got[key] == pytest.approx(value, rel=1e-9, abs=1e-12), (label, key)
+            else:
+                assert got[key] == value, (label, key)
+    assert batches == [1]  # alone, nothing shares a batch
