@@ -103,24 +103,15 @@ def impedance_lockstep(
     # Live (runs, ...) views of the batch's state rows and of the fields each step computes.
     qpos, qvel, ctrl, applied = batch.qpos, batch.qvel, batch.ctrl, batch.qfrc_applied
     qacc, frc_act, site_xpos, site_xmat = batch.qacc, batch.qfrc_actuator, batch.site_xpos, batch.site_xmat
-    xpos, xquat, warning = batch.xpos, batch.xquat, batch.warning
     m_q, m_qd, d_q, d_qd = qpos[:, mq], qvel[:, md], qpos[:, dq], qvel[:, dd]
     applied_m, ctrl_m = applied[:, md], ctrl[:, motors]
     link_q, gravity = gravity_batch.qpos[:, nqa], gravity_batch.qfrc_bias[:, nda]
     xfrc_applied = batch.xfrc_applied.reshape(runs, -1)
-    bad = sorted(int(w) for w in BAD_STATE)
-    counters = warning[:, bad[0] : bad[-1] + 1, 1]
-    seen = counters.tobytes()  # the counters as last read: a change is a run that went bad
     sid = robot.ee_site_id
 
     lqpos, lqvel, lqacc = (np.empty((n, runs, w)) for w in (model.nq, model.nv, model.nv))
     ltau, lee, ee_mat = np.empty((n, runs, dof)), np.empty((n, runs, 3)), np.empty((n, runs, 9))
-    poses = [body_pose_arrays(rows.size, model.nbody) for rows in body_rows]
-    keep, ends = _by_step(body_rows), _by_step([np.array([m]) for m in lengths])
-    kept = [0] * runs
-    done, diverged, texts = [0] * runs, [None] * runs, [None] * runs  # rows, where and why a run diverged
-    active = list(range(runs))
-    ids = None  # every run steps
+    state = _Runs(batch, model, lengths, body_rows)
     k_ji, d_ji, gain = impedance.stiffness, impedance.damping, impedance.torque_gain
     k_gear = plant.joint_stiffness
     d_gear = plant.joint_damping if plant.joint_damping is not None else np.zeros(dof)
@@ -128,11 +119,7 @@ def impedance_lockstep(
     q_s, qd_s, new, tmp, tau_j = (np.empty((runs, dof)) for _ in range(5))
     step = batch.step
     for k in range(n):
-        if k in ends:
-            active = [i for i in active if i not in ends[k]]
-            ids = np.array(active, np.int32)
-            for i in ends[k]:
-                done[i] = k
+        state.start(k)
         lqpos[k] = qpos
         lqvel[k] = qvel
         if k % hold == 0:
@@ -146,7 +133,7 @@ def impedance_lockstep(
                 np.rint(q_s, q_s)
                 q_s *= res_a
             np.add(m_q, d_q, link_q)  # gravity at the link angles, the impedance on the motor's
-            gravity_batch.forward(ids, _VELOCITY_STAGE)
+            gravity_batch.forward(state.ids, _VELOCITY_STAGE)
             np.multiply(k_ji, q_s, new)  # as plant_loop's, operation for operation
             np.subtract(share[k], new, new)
             np.subtract(new, np.multiply(d_ji, qd_s, tmp), new)
@@ -161,28 +148,20 @@ def impedance_lockstep(
             friction(m_qd, applied_m)
         if xfrc is not None:
             xfrc_applied[:] = xfrc[k]
-        step(ids)
-        if counters.tobytes() != seen:
-            for i in [i for i in active if counters[i].any()]:
-                done[i], diverged[i], texts[i] = k, k, _divergence_text(warning[i])
-                active.remove(i)
-            ids, seen = np.array(active, np.int32), counters.tobytes()
+        step(state.ids)
         lqacc[k] = qacc
         ltau[k] = frc_act[:, md]
         lee[k] = site_xpos[:, sid]
         ee_mat[k] = site_xmat[:, sid]
-        for i in keep.get(k, ()):
-            poses[i][0][kept[i]], poses[i][1][kept[i]] = xpos[i], xquat[i]
-            kept[i] += 1
-        if not active:
+        if not state.stepped(k):
             break
-    for i in active:
-        done[i] = lengths[i]
     out = []
     for i, ref in enumerate(refs):
-        log = {"tau": ltau[:, i], "ee_pos": lee[:, i], "body_pos": poses[i][0], "body_quat": poses[i][1]}
+        body_pos, body_quat = state.poses[i]
+        log = {"tau": ltau[:, i], "ee_pos": lee[:, i], "body_pos": body_pos, "body_quat": body_quat}
         log.update(link_and_motor_rows(index, lqpos[:, i], lqvel[:, i], lqacc[:, i]))
-        out.append(close_loop_log(log, ee_mat[:, i], ref, done[i], diverged[i], texts[i]))
+        end = (state.rows[i], state.diverged_k[i], state.divergence[i])
+        out.append(close_loop_log(log, ee_mat[:, i], ref, *end))
     return out
 
 
@@ -212,29 +191,17 @@ def drive_lockstep(
     friction = gaz_friction_fn(plant.identified, (runs, dof)) if plant.friction == "identified" else None
     width = variant.ee_quat_adr + 4  # tau, ee_pos, ee_quat: the variant's first sensors
     qpos, qvel, ctrl, applied = batch.qpos, batch.qvel, batch.ctrl, batch.qfrc_applied
-    qacc, sens, warning = batch.qacc, batch.sensordata[:, :width], batch.warning
-    xpos, xquat = batch.xpos, batch.xquat
+    qacc, sens = batch.qacc, batch.sensordata[:, :width]
     motor_q, motor_qd, applied_m = qpos[:, mq], qvel[:, md], applied[:, md]
     ctrl_p = ctrl[:, variant.pids[0] : variant.pids[-1] + 1]
     xfrc_applied = batch.xfrc_applied.reshape(runs, -1)
-    bad = sorted(int(w) for w in BAD_STATE)
-    counters = warning[:, bad[0] : bad[-1] + 1, 1]
-    seen = counters.tobytes()
     lqpos, lqvel, lqacc = (np.empty((n, runs, w)) for w in (model.nq, model.nv, model.nv))
     lsens = np.empty((n, runs, width))
-    poses = [body_pose_arrays(r.size, model.nbody) for r in body_rows]
-    keep, ends = _by_step(body_rows), _by_step([np.array([m]) for m in lengths])
-    kept = [0] * runs
-    done, diverged, texts = [0] * runs, [None] * runs, [None] * runs
-    active, ids = list(range(runs)), None
+    state = _Runs(batch, model, lengths, body_rows)
     x, t = np.empty((runs, dof)), np.empty((runs, dof))
     step = batch.step
     for k in range(n):
-        if k in ends:
-            active = [i for i in active if i not in ends[k]]
-            ids = np.array(active, np.int32)
-            for i in ends[k]:
-                done[i] = k
+        state.start(k)
         lqpos[k] = qpos
         lqvel[k] = qvel
         ctrl[:] = command[k]
@@ -251,31 +218,60 @@ def drive_lockstep(
             friction(motor_qd, applied_m)
         if xfrc is not None:
             xfrc_applied[:] = xfrc[k]
-        step(ids)
-        if counters.tobytes() != seen:
-            for i in [i for i in active if counters[i].any()]:
-                done[i], diverged[i], texts[i] = k, k, _divergence_text(warning[i])
-                active.remove(i)
-            ids, seen = np.array(active, np.int32), counters.tobytes()
+        step(state.ids)
         lqacc[k] = qacc
         lsens[k] = sens
-        for i in keep.get(k, ()):
-            poses[i][0][kept[i]], poses[i][1][kept[i]] = xpos[i], xquat[i]
-            kept[i] += 1
-        if not active:
+        if not state.stepped(k):
             break
-    for i in active:
-        done[i] = lengths[i]
     out = []
     for i in range(runs):
         s = lsens[:, i]
         log = {"tau": s[:, variant.tau_adr], "ee_pos": s[:, variant.ee_pos_adr : variant.ee_pos_adr + 3]}
         log["ee_quat"] = s[:, variant.ee_quat_adr : variant.ee_quat_adr + 4]
         log.update(link_and_motor_rows(index, lqpos[:, i], lqvel[:, i], lqacc[:, i]))
-        log.update(body_pos=poses[i][0], body_quat=poses[i][1], rows=done[i], diverged_k=diverged[i])
-        log["divergence"] = texts[i]
+        log.update(body_pos=state.poses[i][0], body_quat=state.poses[i][1], rows=state.rows[i])
+        log.update(diverged_k=state.diverged_k[i], divergence=state.divergence[i])
         out.append(log)
     return out
+
+
+class _Runs:
+    """Which runs a lockstep loop still steps, and what each logged: its rows, where and why it
+    diverged, its kept body poses. The batch's `ids` are the running runs (None: all of them)."""
+
+    def __init__(self, batch: Batch, model: mujoco.MjModel, lengths: list[int], body_rows: list[np.ndarray]):
+        runs = len(lengths)
+        self.active, self.ids = list(range(runs)), None
+        self.rows, self.diverged_k, self.divergence = list(lengths), [None] * runs, [None] * runs
+        self.poses = [body_pose_arrays(r.size, model.nbody) for r in body_rows]
+        self._keep, self._ends = _by_step(body_rows), _by_step([np.array([m]) for m in lengths])
+        self._kept = [0] * runs
+        bad = sorted(int(w) for w in BAD_STATE)
+        self._warning = batch.warning
+        self._counters = batch.warning[:, bad[0] : bad[-1] + 1, 1]
+        self._seen = self._counters.tobytes()  # the counters as last read: a change is a run gone bad
+        self._xpos, self._xquat = batch.xpos, batch.xquat
+
+    def start(self, k: int) -> None:
+        """Before step k: the runs whose last row was k - 1 are done."""
+        ended = self._ends.get(k)
+        if ended:
+            self.active = [i for i in self.active if i not in ended]
+            self.ids = np.array(self.active, np.int32)
+
+    def stepped(self, k: int) -> bool:
+        """After step k: the runs MuJoCo found unstable stop there (as the one-run loops stop); the
+        others keep their body poses where due. False when no run is left."""
+        if self._counters.tobytes() != self._seen:
+            for i in [i for i in self.active if self._counters[i].any()]:
+                self.rows[i], self.diverged_k[i] = k, k
+                self.divergence[i] = _divergence_text(self._warning[i])
+                self.active.remove(i)
+            self.ids, self._seen = np.array(self.active, np.int32), self._counters.tobytes()
+        for i in self._keep.get(k, ()):
+            self.poses[i][0][self._kept[i]], self.poses[i][1][self._kept[i]] = self._xpos[i], self._xquat[i]
+            self._kept[i] += 1
+        return bool(self.active)
 
 
 def _padded(rows: list[np.ndarray], n: int) -> np.ndarray:
