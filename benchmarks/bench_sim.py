@@ -11,10 +11,11 @@ and viscous friction, lag, delay) against a bare rollout of that model (target >
 torque-rate limit: per-step Python) against a bare `mj_step` + `mj_inverse` loop on the same
 plant (target >= 0.5). `plant_servo` and `plant_joint_impedance`, the robot's own controllers
 on the whole realistic preset (per-step Python: Gaz friction, noise), against a bare Python
-`mj_step` loop of the model each runs (target >= 0.5): a scenario's six runs in lockstep
-(`simulate_many`, as `trajsim run` runs them) against six bare loops, and, for the record,
-`plant_servo_one_run` and `plant_joint_impedance_one_run`, one run alone (no target: its per-step
-numpy calls are not shared, `trajsim.plant.lockstep`).
+`mj_step` loop of the model each runs: `plant_servo_scenario` and `plant_joint_impedance_scenario`
+a scenario's six runs in lockstep (`simulate_many`, as `trajsim run` runs them) against six bare
+loops (target >= 0.5), and, for the record, `plant_servo` and `plant_joint_impedance` one run
+alone, as earlier results.json measured them (no target: its per-step numpy calls are not shared,
+`trajsim.plant.lockstep`).
 
 `simulate` keeps the body poses at the recording's rate (`POSE_RATE_HZ`), as `trajsim run` does;
 everything else it logs (angles, speeds, torques, the end effector) at every step.
@@ -227,24 +228,24 @@ def main() -> dict:
         ctl = ControllerConfig(kind)
         t_sim = _best(lambda ctl=ctl: _run_many(robot, moves, ctl, full))
         t_bare = _best(lambda model=model: [_bare_step(model, full, robot, n) for _ in moves])
-        out[f"plant_{kind}"] = _row(n * len(moves), t_sim, t_bare)
+        out[f"plant_{kind}_scenario"] = _row(n * len(moves), t_sim, t_bare)
         t_sim = _best(lambda ctl=ctl: _run(robot, ref, ctl, plant=full))
         t_bare = _best(lambda model=model: _bare_step(model, full, robot, n))
-        out[f"plant_{kind}_one_run"] = _row(n, t_sim, t_bare)
+        out[f"plant_{kind}"] = _row(n, t_sim, t_bare)  # the key's meaning of earlier results.json
 
     targets = (
         ("pid_feedforward", 0.8),
         ("computed_torque", 0.5),
         ("plant_pid_feedforward", 0.8),
         ("plant_computed_torque", 0.5),
-        ("plant_servo", 0.5),
-        ("plant_joint_impedance", 0.5),
+        ("plant_servo_scenario", 0.5),
+        ("plant_joint_impedance_scenario", 0.5),
     )
-    for name, target in (*targets, ("plant_servo_one_run", None), ("plant_joint_impedance_one_run", None)):
+    for name, target in (*targets, ("plant_servo", None), ("plant_joint_impedance", None)):
         r = out[name]
         goal = "one run alone: no target" if target is None else f"target >= {target}"
         print(
-            f"{name:29s} simulate {r['sim_steps_per_s']:9.0f} steps/s  "
+            f"{name:30s} simulate {r['sim_steps_per_s']:9.0f} steps/s  "
             f"bare {r['bare_steps_per_s']:9.0f} steps/s  ratio {r['ratio']:.2f} ({goal})"
         )
     return out

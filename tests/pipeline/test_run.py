@@ -313,7 +313,6 @@ def test_rigid_arm_energy_is_the_potential_energy_gained_and_it_settles_at_once(
     assert "never" in format_table(replace(result, planners={"quintic": never}))
 
 
-
 REALISTIC = (
     BASE.replace('kind = "computed_torque"\nkp = 400.0\nkd = 40.0', 'kind = "{kind}"')
     .replace("[task]", '[plant]\npreset = "realistic"\n[task]')

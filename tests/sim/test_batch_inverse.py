@@ -196,14 +196,13 @@ def test_a_force_the_batch_does_not_know_sends_the_whole_batch_to_mujoco(monkeyp
     assert_matches(model, *states(model, 25, np.random.default_rng(6)), by_mujoco=25)
 
 
-def test_fewer_rows_than_the_batch_pays_for_go_to_mj_inverse():
+def test_fewer_rows_than_the_batch_pays_for_go_to_mj_inverse(monkeypatch):
     robot = load_robot("panda")
     rng = np.random.default_rng(4)
     n = 3
     qpos = robot.home + rng.uniform(-0.3, 0.3, (n, robot.model.nq))
     qvel, qacc = rng.normal(size=(2, n, robot.model.nv))
-    batch_inverse.MIN_ROWS = 4  # the fixture's monkeypatch restores it
-    got = inverse_rows(robot.model, qpos, qvel, qacc)
-    assert got.by_mj_inverse == n
-    batch_inverse.MIN_ROWS = 3
+    monkeypatch.setattr(batch_inverse, "MIN_ROWS", n + 1)
+    assert inverse_rows(robot.model, qpos, qvel, qacc).by_mj_inverse == n
+    monkeypatch.setattr(batch_inverse, "MIN_ROWS", n)
     assert inverse_rows(robot.model, qpos, qvel, qacc).by_mj_inverse == 0

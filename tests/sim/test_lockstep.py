@@ -16,8 +16,10 @@ from trajsim.sim.log import POSE_RATE_HZ
 from trajsim.trajectory import PiecewisePolynomial
 
 JI = ControllerConfig("joint_impedance")
-# Rows agree to what one MuJoCo step and numpy's per-element arithmetic give either way; the
-# tolerance is far above rounding (1e-16 rad) and far below any physics (1e-6 rad of noise).
+# Relative to each field's largest value. The rows are equal here bit for bit (the same MuJoCo
+# steps, the same numpy operations in the same order); the tolerance leaves a numpy whose SIMD
+# loops treat an array's tail apart its last bits, and is six orders below the physics (1e-5 rad
+# of sensor noise, a gravity term of 1e-3 N m and up).
 ATOL = 1e-11
 
 
@@ -50,6 +52,29 @@ def plant_of(robot, table: dict):
     )
 
 
+class _Online:
+    """A trajectory fed row by row, as an online generator is (`trajsim.trajectory.OnlineGenerator`)."""
+
+    def __init__(self, ref: PiecewisePolynomial) -> None:
+        self._ref, self._t = ref, 0.0
+
+    @property
+    def duration(self) -> float:
+        return self._ref.duration
+
+    @property
+    def dof(self) -> int:
+        return self._ref.dof
+
+    def reset(self) -> None:
+        self._t = 0.0
+
+    def step(self, dt: float, feedback=None):
+        s = self._ref.sample(np.array([min(self._t, self._ref.duration)]))
+        self._t += dt
+        return s.q[0], s.qd[0], s.qdd[0]
+
+
 def quintic(q0: np.ndarray, q1: np.ndarray, T: float) -> PiecewisePolynomial:
     h = q1 - q0
     c = np.zeros((6, 1, q0.size))
@@ -80,15 +105,21 @@ def assert_same_logs(one, many) -> None:
                 assert x == y, f.name
 
 
-@pytest.mark.parametrize(
-    "table",
-    [{"preset": "realistic"}, {"preset": "realistic", "sensor_noise": {}, "encoder_resolution": 0.0}],
-    ids=["realistic", "noise and quantisation off"],
-)
-def test_runs_in_lockstep_are_the_runs_one_by_one(panda, table, batches):
+PLANTS = {
+    "realistic": ({"preset": "realistic"}, POSE_RATE_HZ),
+    "noise and quantisation off, every pose": (
+        {"preset": "realistic", "sensor_noise": {}, "encoder_resolution": 0.0}, None),
+    "coulomb friction": (
+        {"preset": "realistic", "friction": "coulomb", "coulomb": 0.5, "viscous": 0.1}, 50.0),
+    "control at 500 Hz (held 2 steps)": ({"preset": "realistic", "control_rate_hz": 500.0}, POSE_RATE_HZ),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize(("table", "pose_rate"), PLANTS.values(), ids=PLANTS.keys())
+def test_runs_in_lockstep_are_the_runs_one_by_one(panda, table, pose_rate, batches):
     plant = plant_of(panda, table)
     refs, durations = moves(panda)
-    kw = {"plant": plant, "seed": 11, "pose_rate_hz": POSE_RATE_HZ}
+    kw = {"plant": plant, "seed": 11, "pose_rate_hz": pose_rate}
     one = [simulate(panda, r, JI, duration_s=d, **kw) for r, d in zip(refs, durations, strict=True)]
     many = simulate_many(panda, refs, JI, durations_s=durations, **kw)
     assert_same_logs(one, many)
@@ -152,8 +183,13 @@ def test_the_others_run_on_after_one_diverges(panda):
     assert [a["rows"] for a in alone] == [t["rows"] for t in together] == [121, lengths[1], 301]
     for a, t in zip(alone, together, strict=True):
         assert a["diverged_k"] == t["diverged_k"] and a["divergence"] == t["divergence"]
-        for key in ("q", "qd", "qdd", "q_motor", "tau", "ee_pos", "ee_quat", "body_pos"):
-            np.testing.assert_allclose(t[key][: t["rows"]], a[key][: a["rows"]], rtol=0.0, atol=ATOL * 1e3)
+        for key in ("q", "qd", "qdd", "q_motor", "qd_motor", "tau", "ee_pos", "ee_quat", "q_ref", "qdd_ref"):
+            want = a[key][: a["rows"]]
+            scale = max(1.0, np.abs(want).max())
+            np.testing.assert_allclose(t[key][: t["rows"]], want, rtol=0.0, atol=ATOL * scale, err_msg=key)
+        kept = a["rows"]  # every row's poses, up to where the run stopped (float32)
+        for key in ("body_pos", "body_quat"):
+            np.testing.assert_allclose(t[key][:kept], a[key][:kept], rtol=0.0, atol=1e-6, err_msg=key)
 
 
 DRIVES = [
@@ -180,15 +216,44 @@ def test_a_drives_runs_in_lockstep_are_its_runs_one_by_one(panda, controller, ba
     assert batches == ["drive_lockstep"]
 
 
-def test_what_cannot_share_a_batch_runs_one_by_one(panda, batches):
-    """A computed torque, an online generator among the references, or one reference: `simulate` each."""
+NATIVE = {"preset": "realistic", "friction": "coulomb", "coulomb": 0.5, "viscous": 0.1, "sensor_noise": {},
+          "encoder_resolution": 0.0}  # fmt: skip
+ALONE = {
+    "computed_torque": (ControllerConfig("computed_torque", kp=400.0, kd=40.0), {"preset": "realistic"}),
+    "pid_feedforward, torque-rate limited": (ControllerConfig("pid_feedforward"), {"preset": "realistic"}),
+    "servo on an all-native plant (one rollout)": (ControllerConfig("servo"), NATIVE),
+    "joint_impedance on the rigid arm": (JI, None),
+}
+
+
+@pytest.mark.parametrize(("controller", "table"), ALONE.values(), ids=ALONE.keys())
+def test_what_cannot_share_a_batch_runs_one_by_one(panda, batches, controller, table):
+    """Each run `simulate`'s, and no batch: a law whose per-step loop has no lockstep, a plant
+    MuJoCo runs natively, the ideal arm."""
+    from trajsim.sim import shares_a_batch
+
+    plant = None if table is None else plant_of(panda, table)
+    refs, durations = moves(panda)
+    pairs = zip(refs, durations, strict=True)
+    one = [simulate(panda, r, controller, duration_s=d, plant=plant) for r, d in pairs]
+    assert_same_logs(one, simulate_many(panda, refs, controller, durations_s=durations, plant=plant))
+    assert batches == []
+    assert not shares_a_batch(panda, controller, plant=plant)
+
+
+def test_one_reference_or_an_online_one_runs_alone_and_bad_input_is_refused(panda, batches):
+    from trajsim.sim import shares_a_batch
+
     plant = plant_of(panda, {"preset": "realistic"})
     refs, durations = moves(panda)
-    ct = ControllerConfig("computed_torque", kp=400.0, kd=40.0)
-    one = [simulate(panda, r, ct, duration_s=d, plant=plant) for r, d in zip(refs, durations, strict=True)]
-    assert_same_logs(one, simulate_many(panda, refs, ct, durations_s=durations, plant=plant))
+    assert shares_a_batch(panda, JI, plant=plant)
     single = simulate_many(panda, refs[:1], JI, durations_s=durations[:1], plant=plant)
     assert_same_logs([simulate(panda, refs[0], JI, duration_s=durations[0], plant=plant)], single)
+    online = _Online(refs[1])
+    mixed = simulate_many(panda, [refs[0], online], JI, durations_s=durations[:2], plant=plant)
+    alone = [simulate(panda, refs[0], JI, duration_s=durations[0], plant=plant),
+             simulate(panda, _Online(refs[1]), JI, duration_s=durations[1], plant=plant)]  # fmt: skip
+    assert_same_logs(alone, mixed)
     assert batches == []
     with pytest.raises(ValueError, match="2 references but 3 durations"):
         simulate_many(panda, refs[:2], JI, durations_s=durations, plant=plant)
@@ -196,10 +261,40 @@ def test_what_cannot_share_a_batch_runs_one_by_one(panda, batches):
         simulate_many(panda, refs, JI, durations_s=[0.5, -1.0, 0.5], plant=plant)
 
 
-def test_an_online_rows_share_is_the_sampled_law_less_the_sag_rate(panda):
+def test_the_controllers_gravity_model_gives_mj_rne_at_rest(panda):
+    """`gravity_only` (contacts, constraints, springs, dampers, actuation and sensors off): its
+    forward pass's ``qfrc_bias`` at zero velocity is what `mj_rne` at rest gives on the model
+    itself, at random poses."""
+    import mujoco
+    from mujoco.batch import Batch
+
+    from trajsim.plant.lockstep import gravity_only
+
+    model = panda.model
+    rng = np.random.default_rng(5)
+    lo, hi = panda.spec.limits.position_lower, panda.spec.limits.position_upper
+    poses = rng.uniform(lo, hi, (40, panda.dof))
+    batch = Batch(gravity_only(model), nsim=poses.shape[0], nthread=1)
+    bias = batch.qfrc_bias  # bound before the call that fills it
+    batch.qpos[:, panda.qpos_adr] = poses
+    batch.forward(None, mujoco.mjtStage.mjSTAGE_VEL)
+    data, g = mujoco.MjData(model), np.zeros(model.nv)
+    for i, q in enumerate(poses):
+        data.qpos[panda.qpos_adr] = q
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_rne(model, data, 0, g)
+        np.testing.assert_allclose(bias[i], g, rtol=0.0, atol=1e-12 * np.abs(g).max())
+    assert np.abs(g).max() > 1.0  # gravity is on
+
+
+def test_an_online_rows_share_is_the_sampled_law_less_the_sag_rate(panda, monkeypatch):
     """`share_row_fn` (mj_inverse per row, for online generators) against `reference_share` over a
     whole reference (the batch, `trajsim.sim.batch_inverse`), less the one term a single row
     cannot have: D times the rate of the gear's static sag."""
+    from trajsim.sim import batch_inverse
+
+    monkeypatch.setattr(batch_inverse, "MIN_ROWS", 1)  # the whole reference by the batch
     plant = plant_of(panda, {"preset": "realistic"})
     plan = impedance_plan(panda, panda.model, JI, plant, 0.001)
     ref = quintic(panda.home, panda.home + 0.5, 0.8)

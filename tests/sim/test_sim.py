@@ -461,12 +461,15 @@ def test_kept_body_poses_end_with_a_diverged_log(planar, cfg):
 
 
 @pytest.mark.parametrize("name", ["panda", "jaco", "ur5e"])
-def test_inverse_and_gravity_is_mujocos_inverse_dynamics_and_at_rest(name):
+def test_inverse_and_gravity_is_mujocos_inverse_dynamics_and_at_rest(name, monkeypatch):
     """One pass gives what two `mj_inverse` passes give: the reference's inverse dynamics, and g(q)
     equal to `mj_inverse(q, 0, 0)` wherever it says so (`at_rest`), each to rounding (the batch
     sums in another order than MuJoCo); the jaco's friction loss is a constraint MuJoCo keeps at
     rest, so there it must say no."""
+    from trajsim.sim import batch_inverse
     from trajsim.sim.dynamics import inverse_and_gravity, reference_dynamics
+
+    monkeypatch.setattr(batch_inverse, "MIN_ROWS", 1)  # the batch, on these 50 rows
 
     robot = load_robot(name)
     rng = np.random.default_rng(3)
@@ -544,6 +547,7 @@ def test_logged_quaternions_are_mujocos_mat2quat_on_every_branch():
     want = np.zeros_like(got)
     for i in range(rows):
         mujoco.mju_mat2Quat(want[i], mats[i])
+    # Equal here bit for bit; a MuJoCo build that fuses its norm's multiply-adds may round the last bit apart.
     np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-15)
     assert np.all(got[rows:] == 0.0)
     branches = {int(np.argmax(np.abs(q))) for q in want[: quats.shape[0]]}

@@ -2,16 +2,18 @@
 
 Planning comes first for every planner, so bad input is reported before any
 simulation starts. Then each planner is simulated and measured in turn; a
-diverged or failed planner is recorded as such and the others still run. On a
-realistic plant the planners' trajectories are simulated together first (`simulate_many`:
-the same numbers, the per-step loop's cost shared), then measured in turn.
+diverged or failed planner is recorded as such and the others still run. Where the
+controller and plant share a batch (`shares_a_batch`: a realistic plant under a
+joint_impedance or a drive's lean loop) the planners' trajectories are simulated together
+first (`simulate_many`: the same numbers, the per-step loop's cost shared), then measured
+and reported in turn.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +31,7 @@ from trajsim.results import Event, Metrics, PlannerResult, PoseReference, Scenar
 from trajsim.scenario.goal_change import KIND as GOAL_CHANGE
 from trajsim.scenario.goal_change import goal_changes_for
 from trajsim.scenario.parse import Expectation, Scenario
-from trajsim.sim import Payload, Push, Robot, simulate, simulate_many
+from trajsim.sim import Payload, Push, Robot, SimLog, shares_a_batch, simulate, simulate_many
 from trajsim.sim.dynamics import reference_dynamics
 from trajsim.sim.log import POSE_RATE_HZ
 from trajsim.trajectory import OnlineGenerator, PiecewisePolynomial, Sample, SetsGoal, Trajectory, max_delay_s
@@ -118,10 +120,10 @@ class Simulated:
     """A planner's joint reference and its run, simulated ahead with others (`in_lockstep`):
     what `run_planner` would otherwise compute first, and the events that computing logged."""
 
-    reference: Any
-    pose_traj: Any
+    reference: Trajectory
+    pose_traj: Any  # the Cartesian planner's poses, or None
     planning_ms: float
-    log: Any
+    log: SimLog | None  # None until simulated
     nominal_s: float
     events: tuple[Event, ...]
 
@@ -250,56 +252,53 @@ def _simulate(scenario: Scenario, robot: Robot, planned: Planned, reference: Any
     elif isinstance(reference, OnlineGenerator) and not isinstance(reference, Trajectory):
         reference.reset()
     nominal_s = (pose_traj if pose_traj is not None else reference).duration
-    log = simulate(
-        robot,
-        reference,
-        scenario.controller,  # built, and checked, by the parser
-        duration_s=nominal_s + delay_s + scenario.sim.settle_s,
-        disturbances=_sim_disturbances(scenario),
-        timestep_s=scenario.sim.timestep_s,
-        plant=scenario_plant(scenario, robot.spec),
-        seed=scenario.seed,
-        pose_rate_hz=POSE_RATE_HZ,  # body poses serve the recording only: kept at its rate
-    )
+    duration_s = nominal_s + delay_s + scenario.sim.settle_s
+    options = _sim_options(scenario, robot)
+    log = simulate(robot, reference, scenario.controller, duration_s=duration_s, **options)
     return reference, log, nominal_s
 
 
+def _sim_options(scenario: Scenario, robot: Robot) -> dict[str, Any]:
+    """What every run of `scenario` is simulated with besides its reference and duration."""
+    return {
+        "disturbances": _sim_disturbances(scenario),
+        "timestep_s": scenario.sim.timestep_s,
+        "plant": scenario_plant(scenario, robot.spec),
+        "seed": scenario.seed,
+        "pose_rate_hz": POSE_RATE_HZ,  # body poses serve the recording only: kept at its rate
+    }
+
+
 def in_lockstep(scenario: Scenario, robot: Robot, planned: dict[str, Planned]) -> dict[str, Simulated]:
-    """The planners whose trajectories a realistic plant simulates together (`simulate_many`: in
-    lockstep where the controller's per-step loop allows it), by label; the rest (online
-    generators, references that fail, the ideal arm) run alone in `run_planner`, which then
-    reports their errors."""
-    plant = scenario_plant(scenario, robot.spec)
-    if plant is None:
+    """The planners whose trajectories run in lockstep (`simulate_many`), simulated, by label:
+    none unless the scenario's controller and plant share a batch (`shares_a_batch`) and two or
+    more planners give trajectories. The rest (online generators, references that fail) run in
+    `run_planner` as always, which then reports their errors; a reference that fails here is
+    computed there again."""
+    options = _sim_options(scenario, robot)
+    batch = {k: options[k] for k in ("plant", "timestep_s", "disturbances")}
+    shared = shares_a_batch(robot, scenario.controller, **batch)
+    if not shared or sum(not item.online for item in planned.values()) < 2:
         return {}
-    ready: dict[str, tuple] = {}
+    ready: dict[str, Simulated] = {}
     for item in planned.values():
-        label, events = item.label, list[Event]()
+        events: list[Event] = []
         try:
             reference, pose_traj, planning_ms = _joint_reference(scenario, robot, item, events)
         except Exception:  # run_planner reports it, with the planner's other events
             continue
         if isinstance(reference, Trajectory):
             nominal_s = (pose_traj if pose_traj is not None else reference).duration
-            ready[label] = (reference, pose_traj, planning_ms, nominal_s, tuple(events))
+            ready[item.label] = Simulated(reference, pose_traj, planning_ms, None, nominal_s, tuple(events))
     if len(ready) < 2:
         return {}
+    durations = [r.nominal_s + scenario.sim.settle_s for r in ready.values()]  # a trajectory never waits
     try:
-        logs = simulate_many(
-            robot,
-            [r[0] for r in ready.values()],
-            scenario.controller,
-            durations_s=[r[3] + scenario.sim.settle_s for r in ready.values()],
-            disturbances=_sim_disturbances(scenario),
-            timestep_s=scenario.sim.timestep_s,
-            plant=plant,
-            seed=scenario.seed,
-            pose_rate_hz=POSE_RATE_HZ,
-        )
+        logs = simulate_many(robot, [r.reference for r in ready.values()], scenario.controller,
+                             durations_s=durations, **options)  # fmt: skip
     except Exception:  # each runs alone, and reports its own error
         return {}
-    pairs = zip(ready.items(), logs, strict=True)
-    return {label: Simulated(r[0], r[1], r[2], log, r[3], r[4]) for (label, r), log in pairs}
+    return {label: replace(r, log=log) for (label, r), log in zip(ready.items(), logs, strict=True)}
 
 
 def _measure(
@@ -346,7 +345,8 @@ def _measure(
 def iter_scenario(
     scenario: Scenario, *, only: list[str] | None = None, robot: Robot | None = None
 ) -> Iterator[tuple[Robot, PlannerResult]]:
-    """Plan everything, then yield each planner's result as soon as it is measured."""
+    """Plan everything, then yield each planner's result as soon as it is measured (a batch's runs,
+    `in_lockstep`, once the batch is simulated)."""
     robot = robot or load_scenario_robot(scenario)
     planned = validate(scenario, robot, only=only)
     simulated = in_lockstep(scenario, robot, planned)

@@ -8,7 +8,7 @@ control row per step ahead (`command_rows`); per step only what depends on the s
 quantisation of the sensed angle, Gaz et al.'s friction of the motor velocity, the step and its
 log. On the realistic Panda a whole servo run, the feed-forward's inverse dynamics ahead
 included (`trajsim.sim.batch_inverse`, about 2.5 us a sample), takes about 2x a bare Python
-`mj_step` loop of the same model (benchmarks/bench_sim.py, `plant_servo_one_run`). What is left
+`mj_step` loop of the same model (benchmarks/bench_sim.py, `plant_servo`). What is left
 per step is numpy's per-call cost on 7-element arrays (~0.6 us a ufunc: six for the rounding, five
 for the friction) and the log's row copies; the same arithmetic on Python floats measured slower in
 the loop. A scenario's runs share those calls in lockstep (`trajsim.plant.lockstep.drive_lockstep`).

@@ -13,8 +13,9 @@ velocity stage: ``qfrc_bias`` at zero velocity).
 
 The numbers are `plant_loop`'s (`drive_loop`'s for a drive), operation for operation and in the
 same order (the law, the sensing's noise and quantisation, Gaz et al.'s friction, the prime of the
-lag and delay line): tests/sim/test_lockstep.py checks every logged row against them. The PID
-plugin keeps its integral in ``plugin_state``, part of each run's state row. Each run keeps its own length
+lag and delay line): tests/sim/test_lockstep.py checks every logged row against them. Each run's
+state row (``mjSTATE_INTEGRATION``) holds all it carries from step to step: the actuators' lag
+and the PID plugin's integral (``act``), the delay line (``history``). Each run keeps its own length
 (a simulation that has reached its last row, or diverged, is no longer stepped) and its own
 measurement noise from the seed; pushes and payloads are the scenario's, shared.
 """
@@ -36,7 +37,7 @@ from trajsim.sim.controllers import motor_ids
 from trajsim.sim.dynamics import contiguous_index
 from trajsim.sim.joint_impedance import ImpedancePlan
 from trajsim.sim.log import body_pose_arrays, close_loop_log
-from trajsim.sim.pid_rollout import BAD_STATE, PidVariant
+from trajsim.sim.pid_rollout import PidVariant, bad_state_span, bad_state_text
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _VELOCITY_STAGE = mujoco.mjtStage.mjSTAGE_VEL
@@ -48,7 +49,7 @@ def impedance_lockstep_applies(robot, model: mujoco.MjModel, index: PlantIndex, 
     batch's rows, not copies)."""
     if not plant.elastic or plant.torque_rate_limit is not None:
         return False
-    motors = contiguous_index(motor_ids(model, np.array([model.joint(j).id for j in robot.spec.joint_names])))
+    motors = _motors(robot, model)
     addresses = (index.motor_qpos, index.motor_dof, index.defl_qpos, index.defl_dof, motors)
     nominal = (contiguous_index(robot.qpos_adr), contiguous_index(robot.dof_adr))
     return all(isinstance(a, slice) for a in (*addresses, *nominal))
@@ -85,10 +86,10 @@ def impedance_lockstep(
     hold, rate = control_hold(plant, h)
     assert rate is None, "a joint_impedance has no torque-rate limit"
     batch = Batch(model, nsim=runs, nthread=1)
-    gravity_batch = Batch(_gravity_only(nominal), nsim=runs, nthread=1)
+    gravity_batch = Batch(gravity_only(nominal), nsim=runs, nthread=1)
     # An impedance starts with the link on the reference (its motor reference holds the gear's sag).
     _start(batch, model, index, replace(plant, link_sensing=True), [(q[0], qd[0]) for q, qd, _ in refs])
-    motors = contiguous_index(motor_ids(model, np.array([model.joint(j).id for j in robot.spec.joint_names])))
+    motors = _motors(robot, model)
     mq, md, dq, dd = index.motor_qpos, index.motor_dof, index.defl_qpos, index.defl_dof
     nqa, nda = contiguous_index(robot.qpos_adr), contiguous_index(robot.dof_adr)
 
@@ -246,9 +247,8 @@ class _Runs:
         self.poses = [body_pose_arrays(r.size, model.nbody) for r in body_rows]
         self._keep, self._ends = _by_step(body_rows), _by_step([np.array([m]) for m in lengths])
         self._kept = [0] * runs
-        bad = sorted(int(w) for w in BAD_STATE)
-        self._warning = batch.warning
-        self._counters = batch.warning[:, bad[0] : bad[-1] + 1, 1]
+        self._warning = batch.warning  # (runs, warning, [lastinfo, number])
+        self._counters = batch.warning[:, bad_state_span(), 1]
         self._seen = self._counters.tobytes()  # the counters as last read: a change is a run gone bad
         self._xpos, self._xquat = batch.xpos, batch.xquat
 
@@ -265,13 +265,18 @@ class _Runs:
         if self._counters.tobytes() != self._seen:
             for i in [i for i in self.active if self._counters[i].any()]:
                 self.rows[i], self.diverged_k[i] = k, k
-                self.divergence[i] = _divergence_text(self._warning[i])
+                self.divergence[i] = bad_state_text(self._warning[i, :, 0], self._warning[i, :, 1])
                 self.active.remove(i)
             self.ids, self._seen = np.array(self.active, np.int32), self._counters.tobytes()
         for i in self._keep.get(k, ()):
             self.poses[i][0][self._kept[i]], self.poses[i][1][self._kept[i]] = self._xpos[i], self._xquat[i]
             self._kept[i] += 1
         return bool(self.active)
+
+
+def _motors(robot, model: mujoco.MjModel) -> slice | np.ndarray:
+    """The robot's motor actuators in `model`, a slice where adjacent."""
+    return contiguous_index(motor_ids(model, np.array([model.joint(j).id for j in robot.spec.joint_names])))
 
 
 def _padded(rows: list[np.ndarray], n: int) -> np.ndarray:
@@ -288,14 +293,26 @@ def _by_step(rows: list[np.ndarray]) -> dict[int, list[int]]:
     return out
 
 
-def _gravity_only(model: mujoco.MjModel) -> mujoco.MjModel:
-    """`model` with everything but gravity off (contacts, constraints, springs, dampers, actuation,
-    sensors): its ``qfrc_bias`` at zero velocity is the same g(q), bit for bit, at a third less cost
-    (tests/sim/test_lockstep.py)."""
+_NOT_GRAVITY = (
+    mujoco.mjtDisableBit.mjDSBL_CONSTRAINT,
+    mujoco.mjtDisableBit.mjDSBL_EQUALITY,
+    mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS,
+    mujoco.mjtDisableBit.mjDSBL_LIMIT,
+    mujoco.mjtDisableBit.mjDSBL_CONTACT,
+    mujoco.mjtDisableBit.mjDSBL_SPRING,
+    mujoco.mjtDisableBit.mjDSBL_DAMPER,
+    mujoco.mjtDisableBit.mjDSBL_ACTUATION,
+    mujoco.mjtDisableBit.mjDSBL_SENSOR,
+)
+"""What the controller's gravity leaves out: everything its forward pass would compute besides."""
+
+
+def gravity_only(model: mujoco.MjModel) -> mujoco.MjModel:
+    """`model` with `_NOT_GRAVITY` off: its ``qfrc_bias`` at zero velocity is g(q) as `mj_rne` at
+    rest gives it, bit for bit (tests/sim/test_lockstep.py), at a third less cost a forward pass."""
     out = copy.copy(model)
-    for name in mujoco.mjtDisableBit.__members__:
-        if name not in ("mjDSBL_GRAVITY", "mjNDISABLE"):
-            out.opt.disableflags |= int(mujoco.mjtDisableBit.__members__[name])
+    for bit in _NOT_GRAVITY:
+        out.opt.disableflags |= int(bit)
     return out
 
 
@@ -317,12 +334,3 @@ def _prime(batch: Batch, model: mujoco.MjModel, ctrl: np.ndarray) -> None:
         mujoco.mj_setState(model, scratch, batch.state[i], _STATE)
         prime_actuators(model, scratch, ctrl[i])
         mujoco.mj_getState(model, scratch, batch.state[i], _STATE)
-
-
-def _divergence_text(counts: np.ndarray) -> str:
-    """MuJoCo's text of the first bad-state warning in one run's (warning, [lastinfo, number]) rows."""
-    for w in BAD_STATE:
-        lastinfo, number = counts[int(w)]
-        if number:
-            return f"{w.name}: {mujoco.mju_warningText(int(w), int(lastinfo))}"
-    return "a bad state"

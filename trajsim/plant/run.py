@@ -25,13 +25,13 @@ from trajsim.plant.lockstep import (
     impedance_lockstep_applies,
 )
 from trajsim.plant.loop import measurement_noise, plant_loop
-from trajsim.plant.model import plant_index, plant_model, prime_actuators, set_initial_state
+from trajsim.plant.model import PlantIndex, plant_index, plant_model, prime_actuators, set_initial_state
 from trajsim.sim.controllers import ControllerConfig
 from trajsim.sim.disturbances import Disturbance, Payload, Push, add_payloads, push_schedule
 from trajsim.sim.dynamics import inverse_and_gravity
 from trajsim.sim.joint_impedance import ImpedancePlan
 from trajsim.sim.log import reference_samples
-from trajsim.sim.pid_rollout import feedforward, pid_variant, run_rollout
+from trajsim.sim.pid_rollout import PidVariant, feedforward, pid_variant, run_rollout
 from trajsim.sim.robot import Robot, robot_mjspec
 from trajsim.sim.servo import motor_reference
 from trajsim.trajectory import Trajectory
@@ -141,6 +141,32 @@ def run_plant(
     )  # fmt: skip
 
 
+def lockstep_model(
+    robot: Robot,
+    controller: ControllerConfig,
+    disturbances: Sequence[Disturbance],
+    h: float,
+    plant: PlantConfig,
+    impedance: ImpedancePlan | None,
+) -> tuple[mujoco.MjModel, PlantIndex, PidVariant | None] | None:
+    """(plant model, its index, the drive's PID variant or None) that runs share in lockstep under
+    `controller` (as `_as_run` gives it) on `plant`, or None where they cannot: a joint_impedance
+    on elastic joints (`impedance_lockstep_applies`), or a drive's PID where `run_plant` would take
+    the lean drive loop (neither the all-native rollout nor the general loop)."""
+    payloads = [d for d in disturbances if isinstance(d, Payload)]
+    if impedance is not None:
+        model = add_payloads(_plant_model(robot, plant, h), payloads)
+        index = plant_index(model, robot.spec.joint_names)
+        return (model, index, None) if impedance_lockstep_applies(robot, model, index, plant) else None
+    drive = controller.kind == "pid_feedforward" and plant.torque_rate_limit is None
+    if not drive or not plant.per_step or not drive_loop_applies(plant, h, online=False):
+        return None
+    variant = pid_variant(robot, controller, h, plant)
+    model = add_payloads(variant.model, payloads)
+    index = plant_index(model, robot.spec.joint_names)
+    return (model, index, variant) if drive_lockstep_applies(variant, index) else None
+
+
 def run_plant_many(
     robot: Robot,
     nominal: mujoco.MjModel,
@@ -156,32 +182,18 @@ def run_plant_many(
     impedance: ImpedancePlan | None = None,
 ) -> list[dict] | None:
     """The log dicts of two or more `references` (run i `lengths[i]` rows, its body poses at
-    `body_rows[i]`) under one controller on `plant`, in lockstep (`trajsim.plant.lockstep`): a
-    joint_impedance, or a drive's PID where `run_plant` would take the lean drive loop. None where
-    they cannot share one batch (the caller runs them one by one with `run_plant`)."""
-    if len(references) < 2:
+    `body_rows[i]`) under one controller on `plant`, in lockstep (`trajsim.plant.lockstep`), or
+    None where `lockstep_model` says they cannot share a batch (the caller runs them one by one)."""
+    chosen = lockstep_model(robot, controller, disturbances, h, plant, impedance)
+    if len(references) < 2 or chosen is None:
         return None
-    payloads = [d for d in disturbances if isinstance(d, Payload)]
+    model, index, variant = chosen
+    xfrc = push_schedule(model, [d for d in disturbances if isinstance(d, Push)], max(lengths), h)
     refs = [reference_samples(r, np.arange(m) * h) for r, m in zip(references, lengths, strict=True)]
     if impedance is not None:
-        model = add_payloads(_plant_model(robot, plant, h), payloads)
-        index = plant_index(model, robot.spec.joint_names)
-        if not impedance_lockstep_applies(robot, model, index, plant):
-            return None
-        xfrc = push_schedule(model, [d for d in disturbances if isinstance(d, Push)], max(lengths), h)
         shares = [impedance.reference_share(robot, *ref) for ref in refs]
         return impedance_lockstep(robot, model, index, plant, impedance, refs, shares, xfrc, h, seed,
                                   list(body_rows))  # fmt: skip
-    if controller.kind != "pid_feedforward" or plant.torque_rate_limit is not None:
-        return None
-    if not plant.per_step or not drive_loop_applies(plant, h, online=False):
-        return None  # all MuJoCo's (one rollout a run), or the general loop's
-    variant = pid_variant(robot, controller, h, plant)
-    model = add_payloads(variant.model, payloads)
-    index = plant_index(model, robot.spec.joint_names)
-    if not drive_lockstep_applies(variant, index):
-        return None
-    xfrc = push_schedule(model, [d for d in disturbances if isinstance(d, Push)], max(lengths), h)
     kd = controller.gains(robot.dof)[1]
     starts, rows, noise_q = [], [], []
     for ref, m in zip(refs, lengths, strict=True):

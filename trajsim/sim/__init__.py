@@ -20,6 +20,7 @@ _HOMES = {
     "load_robot": "trajsim.sim.robot",
     "simulate": "trajsim.sim.simulation",
     "simulate_many": "trajsim.sim.simulation",
+    "shares_a_batch": "trajsim.sim.simulation",
 }
 __all__ = [  # noqa: RUF022 - the order of _HOMES
     "CONTROLLER_KINDS",
@@ -32,6 +33,7 @@ __all__ = [  # noqa: RUF022 - the order of _HOMES
     "load_robot",
     "simulate",
     "simulate_many",
+    "shares_a_batch",
 ]
 
 if TYPE_CHECKING:
@@ -40,7 +42,7 @@ if TYPE_CHECKING:
     from trajsim.sim.disturbances import Disturbance, Payload, Push
     from trajsim.sim.log import SimLog
     from trajsim.sim.robot import Robot, load_robot
-    from trajsim.sim.simulation import simulate, simulate_many
+    from trajsim.sim.simulation import shares_a_batch, simulate, simulate_many
 
 
 def __getattr__(name: str) -> Any:

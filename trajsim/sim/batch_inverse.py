@@ -30,9 +30,10 @@ import numpy as np
 
 CHUNK = 8192
 """Samples computed together: the arrays of a chunk stay in cache and a long run's memory bounded."""
-MIN_ROWS = 512
-"""Fewer rows go to ``mj_inverse`` row by row: the batch's numpy calls cost ~7 ms whatever the rows
-(some 1,700 calls on small arrays), ``mj_inverse`` ~10 us a row, so it pays from about 700 rows."""
+MIN_ROWS = 1000
+"""Fewer rows go to ``mj_inverse`` row by row: the batch costs ~7 ms whatever the rows (some 1,700
+numpy calls on small arrays) plus ~2.5 us a row, ``mj_inverse`` ~10 us a row, so the batch pays
+from about 900 rows."""
 _HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
 
 

@@ -69,22 +69,25 @@ def ee_quaternions(ee_mat: np.ndarray, rows: int) -> np.ndarray:
     m = ee_mat[:rows].T  # (9, rows)
     quat = np.zeros((4, ee_mat.shape[0]))
     q = quat[:, :rows]
+    # mju_mat2Quat's branches in its order: (test, the largest component, the three others from
+    # mat entries (a, b, sign of b) as 0.25 (mat[a] +- mat[b]) / largest, and where they go).
+    branches = (
+        (0, (1, 1, 1), ((7, 5, -1), (2, 6, -1), (3, 1, -1)), (1, 2, 3)),
+        (1, (1, -1, -1), ((7, 5, -1), (1, 3, 1), (2, 6, 1)), (0, 2, 3)),
+        (2, (-1, 1, -1), ((2, 6, -1), (1, 3, 1), (5, 7, 1)), (0, 1, 3)),
+        (3, (-1, -1, 1), ((3, 1, -1), (2, 6, 1), (5, 7, 1)), (0, 1, 2)),
+    )
     trace = m[0] + m[4] + m[8]
-    cases = (
-        (trace > 0, 0, 1.0 + m[0] + m[4] + m[8], (m[7] - m[5], m[2] - m[6], m[3] - m[1]), (1, 2, 3)),
-        ((m[0] > m[4]) & (m[0] > m[8]), 1, 1.0 + m[0] - m[4] - m[8], (m[7] - m[5], m[1] + m[3], m[2] + m[6]),
-         (0, 2, 3)),
-        (m[4] > m[8], 2, 1.0 - m[0] + m[4] - m[8], (m[2] - m[6], m[1] + m[3], m[5] + m[7]), (0, 1, 3)),
-        (np.ones(rows, bool), 3, 1.0 - m[0] - m[4] + m[8], (m[3] - m[1], m[2] + m[6], m[5] + m[7]),
-         (0, 1, 2)),
-    )  # fmt: skip
+    tests = (trace > 0, (m[0] > m[4]) & (m[0] > m[8]), m[4] > m[8], np.ones(rows, bool))
     left = np.ones(rows, bool)
-    for test, big, square, others, where in cases:
-        pick = left & test
+    for test, (big, signs, others, where) in zip(tests, branches, strict=True):
+        pick = np.flatnonzero(left & test)
         left &= ~test
-        q[big, pick] = 0.5 * np.sqrt(square[pick])
-        for value, i in zip(others, where, strict=True):
-            q[i, pick] = 0.25 * value[pick] / q[big, pick]
+        sub = m[:, pick]  # only the rows this branch converts
+        largest = 0.5 * np.sqrt(1.0 + signs[0] * sub[0] + signs[1] * sub[4] + signs[2] * sub[8])
+        q[big, pick] = largest
+        for (a, b, sign), i in zip(others, where, strict=True):
+            q[i, pick] = 0.25 * (sub[a] + sign * sub[b]) / largest
     norm = np.sqrt((q[0] * q[0] + q[1] * q[1]) + (q[2] * q[2] + q[3] * q[3]))  # mju_normalize4's
     scale = np.where(np.abs(norm - 1.0) > MINVAL, 1.0 / np.where(norm < MINVAL, 1.0, norm), 1.0)
     q *= scale
@@ -129,7 +132,8 @@ class SimLog:
         diverged_at: simulated time (s) at which MuJoCo reported instability,
             or None; the log is truncated there.
         divergence: MuJoCo's warning text when it diverged, else None.
-        wall_time_s: wall-clock time of the whole loop, reference to log.
+        wall_time_s: wall-clock time of the whole loop, reference to log; of runs simulated in
+            lockstep (`simulate_many`), this run's share of the batch's, by rows.
         q_motor, qd_motor: MOTOR-side joint position (rad) and velocity (rad/s), (T, dof):
             the motor hinge of an elastic joint (deflection = q - q_motor). `simulate` of a
             rigid arm gives the very arrays `q` and `qd`; None (a log built by hand) means

@@ -47,23 +47,34 @@ _T0_S = 1.0
 """Simulated time at which a rollout starts (s); see `run_rollout`."""
 
 
+def bad_state_span() -> slice:
+    """The `BAD_STATE` warnings' rows of a warning table: adjacent in mjtWarning, so that a loop
+    reads their counters as one view."""
+    ids = sorted(int(w) for w in BAD_STATE)
+    assert ids == list(range(ids[0], ids[0] + len(ids))), ids  # adjacent in mjtWarning
+    return slice(ids[0], ids[-1] + 1)
+
+
 def bad_state_counters(data: mujoco.MjData) -> tuple[np.ndarray, bytes]:
     """A live view of `data`'s counters of the `BAD_STATE` warnings and their bytes when none was
     raised: a loop checks ``view.tobytes() != clean`` after each step, one call where reading the
     four counters one by one takes four."""
-    ids = sorted(int(w) for w in BAD_STATE)
-    assert ids == list(range(ids[0], ids[0] + len(ids))), ids  # adjacent in mjtWarning
-    view = data.warning.number[ids[0] : ids[-1] + 1]
+    view = data.warning.number[bad_state_span()]
     return view, bytes(view.nbytes)
+
+
+def bad_state_text(lastinfo: np.ndarray, number: np.ndarray) -> str | None:
+    """MuJoCo's text of the first bad-state warning raised, from a warning table's columns (an
+    MjData's, or one simulation's of a `mujoco.batch.Batch`), or None."""
+    for w in BAD_STATE:
+        if number[int(w)]:
+            return f"{w.name}: {mujoco.mju_warningText(int(w), int(lastinfo[int(w)]))}"
+    return None
 
 
 def divergence_text(data: mujoco.MjData) -> str | None:
     """MuJoCo's text of the first bad-state warning raised in `data`, or None."""
-    for w in BAD_STATE:
-        stat = data.warning[int(w)]
-        if stat.number:
-            return f"{w.name}: {mujoco.mju_warningText(int(w), stat.lastinfo)}"
-    return None
+    return bad_state_text(data.warning.lastinfo, data.warning.number)
 
 
 def _add_sensor(spec: mujoco.MjSpec, name: str, kind: mujoco.mjtSensor, objtype: mujoco.mjtObj, obj: str):

@@ -22,7 +22,7 @@ import numpy as np
 
 from trajsim.controller_config import DRIVE_KINDS
 from trajsim.plant.config import PlantConfig
-from trajsim.plant.run import run_plant, run_plant_many
+from trajsim.plant.run import lockstep_model, run_plant, run_plant_many
 from trajsim.sim.controllers import ControllerConfig, motor_ids
 from trajsim.sim.disturbances import Disturbance, Payload, Push, add_payloads, check_bodies, push_schedule
 from trajsim.sim.dynamics import contiguous_index
@@ -110,10 +110,9 @@ def simulate_many(
     pose_rate_hz: float | None = None,
 ) -> list[SimLog]:
     """`simulate` of each reference for its duration, under one controller, plant and disturbances:
-    the same logs, number for number. On a realistic plant, trajectories under a joint_impedance
-    (elastic joints), or a servo or pid_feedforward that needs the drive loop, run in lockstep
+    the same logs, number for number. Trajectories that `shares_a_batch` run in lockstep
     (`trajsim.plant.lockstep`: the per-step numpy calls shared by the runs), each log's
-    ``wall_time_s`` then the batch's over its runs; anything else runs one by one.
+    ``wall_time_s`` then its share of the batch's by rows; anything else runs one by one.
 
     Raises:
         ValueError: as `simulate`, for any of the runs, before any runs.
@@ -128,21 +127,39 @@ def simulate_many(
     run_controller, nominal, on, stiffness, impedance = _as_run(robot, controller, nominal, plant, h)
     if on is not None and all(isinstance(r, Trajectory) for r in references):
         lengths = [round(d / h) + 1 for d in durations_s]
+        body_rows = [kept_pose_rows(m, h, pose_rate_hz) for m in lengths]
         outs = run_plant_many(
-            robot, nominal, run_controller, references, disturbances, lengths, h, on, seed,
-            [kept_pose_rows(m, h, pose_rate_hz) for m in lengths], stiffness, impedance,
+            robot, nominal, run_controller, references, disturbances, lengths, h, on, seed, body_rows,
+            stiffness, impedance,
         )  # fmt: skip
         if outs is not None:
-            wall = (perf_counter() - wall0) / len(references)
+            wall, rows = perf_counter() - wall0, sum(lengths)
             return [
-                _sim_log(out, np.arange(m) * h, kept_pose_rows(m, h, pose_rate_hz), pose_rate_hz, wall)
-                for out, m in zip(outs, lengths, strict=True)
+                _sim_log(out, np.arange(m) * h, kept, pose_rate_hz, wall * m / rows)
+                for out, m, kept in zip(outs, lengths, body_rows, strict=True)
             ]
     return [
         simulate(robot, reference, controller, duration_s=duration_s, disturbances=disturbances,
-                 timestep_s=timestep_s, plant=plant, seed=seed, pose_rate_hz=pose_rate_hz)
+                 timestep_s=timestep_s, plant=plant, pose_rate_hz=pose_rate_hz, seed=seed)
         for reference, duration_s in zip(references, durations_s, strict=True)
     ]
+
+
+def shares_a_batch(
+    robot: Robot,
+    controller: ControllerConfig,
+    *,
+    plant: PlantConfig | None,
+    timestep_s: float | None = None,
+    disturbances: Sequence[Disturbance] = (),
+) -> bool:
+    """Whether `simulate_many` runs two or more trajectories under `controller` on `plant` in
+    lockstep (`trajsim.plant.run.lockstep_model`); a caller need not gather its runs otherwise."""
+    if plant is None:
+        return False
+    h = float(robot.model.opt.timestep if timestep_s is None else timestep_s)
+    run_controller, _, on, _, impedance = _as_run(robot, controller, _with_timestep(robot.model, h), plant, h)
+    return lockstep_model(robot, run_controller, disturbances, h, on, impedance) is not None
 
 
 def _checked(robot: Robot, reference, duration_s: float, timestep_s: float | None, disturbances) -> float:

@@ -87,13 +87,17 @@ def run_trial(source: SweepSource, seed: int, trial: int) -> list[dict[str, Any]
             planned[p.name] = validate(scenario, robot, only=[p.name])[p.name]
         except ScenarioError as exc:  # the drawn inputs made this planner infeasible: a result
             infeasible[p.name] = exc.message
-    simulated = in_lockstep(scenario, robot, planned)  # a joint_impedance's runs, together
+    simulated = in_lockstep(scenario, robot, planned)  # the trial's trajectories together, where they can be
     rows = []
     for p in scenario.planners:
         if p.name in infeasible:
             rows.append(_failed(base, p.name, p.kind, infeasible[p.name]))
             continue
-        r = run_planner(scenario, robot, planned[p.name], simulated.get(p.name))
+        try:
+            r = run_planner(scenario, robot, planned[p.name], simulated.get(p.name))
+        except ScenarioError as exc:  # as in planning: the drawn inputs made it infeasible
+            rows.append(_failed(base, p.name, p.kind, exc.message))
+            continue
         rows.append(
             base
             | {
