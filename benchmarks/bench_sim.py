@@ -18,7 +18,8 @@ alone, as earlier results.json measured them (no target: its per-step numpy call
 `trajsim.plant.lockstep`).
 
 `simulate` keeps the body poses at the recording's rate (`POSE_RATE_HZ`), as `trajsim run` does;
-everything else it logs (angles, speeds, torques, the end effector) at every step.
+everything else it logs (angles, speeds, torques, the end effector) at every step. Each row
+alternates its two timings, best of `REPEATS` each (`_best`).
 """
 
 from __future__ import annotations
@@ -64,13 +65,16 @@ def _run_many(robot, refs, controller, plant):
     return simulate_many(robot, refs, controller, durations_s=durations, plant=plant, pose_rate_hz=rate)
 
 
-def _best(fn) -> float:
-    times = []
+def _best(sim, bare) -> tuple[float, float]:
+    """(best simulate time, best peer time) of `REPEATS` pairs, the two alternated: this VM's speed
+    drifts by tens of percent within a minute, and a ratio of two timings taken apart drifts with it."""
+    t_sim, t_bare = [], []
     for _ in range(REPEATS):
-        t0 = perf_counter()
-        fn()
-        times.append(perf_counter() - t0)
-    return min(times)
+        for fn, times in ((sim, t_sim), (bare, t_bare)):
+            t0 = perf_counter()
+            fn()
+            times.append(perf_counter() - t0)
+    return min(t_sim), min(t_bare)
 
 
 def _bare_pid(robot, variant, ref_fn, kd: np.ndarray) -> None:
@@ -191,13 +195,11 @@ def main() -> dict:
     pid = ControllerConfig("pid_feedforward", kp=400.0, kd=40.0, ki=20.0)
     variant = pid_variant(robot, pid, h)  # compiled once, as every later run of the robot reuses it
     kd = pid.gains(robot.dof)[1]
-    t_sim = _best(lambda: _run(robot, ref, pid))
-    t_bare = _best(lambda: _bare_pid(robot, variant, sample, kd))
+    t_sim, t_bare = _best(lambda: _run(robot, ref, pid), lambda: _bare_pid(robot, variant, sample, kd))
     out["pid_feedforward"] = _row(n, t_sim, t_bare)
 
     ct = ControllerConfig("computed_torque", kp=400.0, kd=40.0)
-    t_sim = _best(lambda: _run(robot, ref, ct))
-    t_bare = _best(lambda: _bare_ct(robot, sample, 400.0, 40.0))
+    t_sim, t_bare = _best(lambda: _run(robot, ref, ct), lambda: _bare_ct(robot, sample, 400.0, 40.0))
     out["computed_torque"] = _row(n, t_sim, t_bare)
 
     native = {"preset": "realistic", "friction": "coulomb", "coulomb": 0.5, "viscous": 0.1}
@@ -206,14 +208,18 @@ def main() -> dict:
     native_plant = type(native_plant)(**{**native_plant.__dict__, "torque_rate_limit": None})
     assert not native_plant.per_step, native_plant
     pvariant = pid_variant(robot, pid, h, native_plant)
-    t_sim = _best(lambda: _run(robot, ref, pid, plant=native_plant))
-    t_bare = _best(lambda: _bare_plant_pid(robot, pvariant, native_plant, sample, kd))
+    t_sim, t_bare = _best(
+        lambda: _run(robot, ref, pid, plant=native_plant),
+        lambda: _bare_plant_pid(robot, pvariant, native_plant, sample, kd),
+    )
     out["plant_pid_feedforward"] = _row(n, t_sim, t_bare)
 
     full = _plant(robot, {"preset": "realistic"}, h)
     pmodel = _plant_model(robot, full, h)
-    t_sim = _best(lambda: _run(robot, ref, ct, plant=full))
-    t_bare = _best(lambda: _bare_plant_ct(robot, pmodel, full, sample, 400.0, 40.0))
+    t_sim, t_bare = _best(
+        lambda: _run(robot, ref, ct, plant=full),
+        lambda: _bare_plant_ct(robot, pmodel, full, sample, 400.0, 40.0),
+    )
     out["plant_computed_torque"] = _row(n, t_sim, t_bare)
 
     # The robot's own controllers on the whole realistic preset against a bare mj_step loop of the
@@ -226,11 +232,15 @@ def main() -> dict:
     moves = [_quintic(robot.home, robot.home + np.linspace(a, -a, 7), DURATION_S) for a in LOCKSTEP_SIZES]
     for kind, model in (("servo", servo_model), ("joint_impedance", pmodel)):
         ctl = ControllerConfig(kind)
-        t_sim = _best(lambda ctl=ctl: _run_many(robot, moves, ctl, full))
-        t_bare = _best(lambda model=model: [_bare_step(model, full, robot, n) for _ in moves])
+        t_sim, t_bare = _best(
+            lambda ctl=ctl: _run_many(robot, moves, ctl, full),
+            lambda model=model: [_bare_step(model, full, robot, n) for _ in moves],
+        )
         out[f"plant_{kind}_scenario"] = _row(n * len(moves), t_sim, t_bare)
-        t_sim = _best(lambda ctl=ctl: _run(robot, ref, ctl, plant=full))
-        t_bare = _best(lambda model=model: _bare_step(model, full, robot, n))
+        t_sim, t_bare = _best(
+            lambda ctl=ctl: _run(robot, ref, ctl, plant=full),
+            lambda model=model: _bare_step(model, full, robot, n),
+        )
         out[f"plant_{kind}"] = _row(n, t_sim, t_bare)  # the key's meaning of earlier results.json
 
     targets = (
