@@ -332,29 +332,24 @@ def _flat(d: dict, prefix: str = "") -> dict:
     return out
 
 
-@pytest.mark.parametrize("kind", ["joint_impedance", "servo"])
-def test_a_realistic_scenarios_planners_read_the_same_together_and_alone(
-    tmp_path: Path, kind: str, monkeypatch
-) -> None:
-    """`run_scenario` simulates a realistic scenario's trajectories together (`in_lockstep`); each
-    planner's status, events and metrics are what it gets run alone (`only`)."""
+def assert_same_together_and_alone(scenario, loop: str, labels: set[str], monkeypatch) -> None:
+    """`run_scenario` simulates `scenario`'s trajectories together (`in_lockstep`, through the
+    lockstep `loop`); each planner's status, events and metrics are what it gets run alone (`only`)."""
     from trajsim.plant import run
 
-    loop = "impedance_lockstep" if kind == "joint_impedance" else "drive_lockstep"
     batches: list[int] = []
     real = getattr(run, loop)
     monkeypatch.setattr(run, loop, lambda *a, **k: batches.append(1) or real(*a, **k))
-    path = tmp_path / "s.toml"
-    path.write_text(textwrap.dedent(REALISTIC.replace("{kind}", kind)))
-    scenario = load_scenario(path)
     _, together = run_scenario(scenario)
-    assert set(together.planners) == {"quintic", "cubic", "double_s", "dmp"}
-    assert batches == [1]  # the three trajectories together; the DMP, online, alone
+    assert set(together.planners) == labels
+    assert batches == [1]  # the trajectories together; an online generator alone
     for label, result in together.planners.items():
         _, alone = run_scenario(scenario, only=[label])
         single = alone.planners[label]
         assert (result.status, result.error) == (single.status, single.error), label
-        assert [e.text for e in result.events] == [e.text for e in single.events], label
+        assert [(e.time_s, e.kind, e.text) for e in result.events] == [
+            (e.time_s, e.kind, e.text) for e in single.events
+        ], label
         got, want = _flat(result.metrics.to_dict()), _flat(single.metrics.to_dict())
         assert got.keys() == want.keys()
         assert got["planning_time_ms"] > 0.0  # the planner's own, kept through the batch
@@ -366,3 +361,68 @@ def test_a_realistic_scenarios_planners_read_the_same_together_and_alone(
             else:
                 assert got[key] == value, (label, key)
     assert batches == [1]  # alone, nothing shares a batch
+
+
+@pytest.mark.parametrize("kind", ["joint_impedance", "servo"])
+def test_a_realistic_scenarios_planners_read_the_same_together_and_alone(
+    tmp_path: Path, kind: str, monkeypatch
+) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(textwrap.dedent(REALISTIC.replace("{kind}", kind)))
+    loop = "impedance_lockstep" if kind == "joint_impedance" else "drive_lockstep"
+    labels = {"quintic", "cubic", "double_s", "dmp"}
+    assert_same_together_and_alone(load_scenario(path), loop, labels, monkeypatch)
+
+
+CARTESIAN = """
+name = "cartesian together"
+[plant]
+preset = "realistic"
+[robot]
+model = "panda"
+[sim]
+settle = 0.2
+[controller]
+kind = "servo"
+[task]
+space = "cartesian"
+waypoints = [[0.30702, 0.0, 0.59027, 0.0, 0.9239557, -0.3824995, 0.0],
+             [0.35702, 0.0, 0.59027, 0.0, 0.923803, 0.382868, 0.0]]
+times = [0.0, 0.5]
+[ik]
+bounds = ["position", "velocity", "acceleration"]
+[[planners]]
+kind = "cartesian_linear"
+[[planners]]
+kind = "slerp"
+"""
+
+
+def test_cartesian_planners_through_the_ik_read_the_same_together_and_alone(tmp_path: Path, monkeypatch):
+    """Their joint references come from the IK ahead of the batch: the IK's events, the pose
+    reference and the planning time travel with each run (`Simulated`)."""
+    path = tmp_path / "c.toml"
+    path.write_text(textwrap.dedent(CARTESIAN))
+    labels = {"cartesian_linear", "slerp"}
+    assert_same_together_and_alone(load_scenario(path), "drive_lockstep", labels, monkeypatch)
+
+
+def test_what_the_joint_reference_logs_reaches_each_planners_events_once(tmp_path: Path, monkeypatch):
+    """Events logged while a joint reference is made (the IK's, retiming's) travel with the run
+    simulated ahead in the batch, once each, as when the planner runs alone."""
+    from trajsim.pipeline import run
+    from trajsim.results import Event
+
+    made = run._joint_reference
+
+    def marked(scenario, robot, planned, events):
+        out = made(scenario, robot, planned, events)
+        events.append(Event(0.0, "ik", f"made {planned.label}"))
+        return out
+
+    monkeypatch.setattr(run, "_joint_reference", marked)
+    path = tmp_path / "c.toml"
+    path.write_text(textwrap.dedent(CARTESIAN))
+    _, result = run_scenario(load_scenario(path))
+    for label, planner in result.planners.items():
+        assert [e.text for e in planner.events if e.kind == "ik"] == [f"made {label}"], label
