@@ -332,6 +332,13 @@ def _flat(d: dict, prefix: str = "") -> dict:
     return out
 
 
+FIT_REL = 1e-4
+"""The ringing's fit (`trajsim.metrics.vibration`) on logs equal to rounding, 1e-13 relative (the law
+regrouped in lockstep): on a ringing as small as these short moves leave (0.1-0.2 mrad at 65-75 Hz,
+near the sensor noise) its Levenberg-Marquardt stops in a flat valley, and the amplitude moves by up
+to 4e-6 relative, the frequency by 1.4e-6. Every other metric reads the same to 1e-9."""
+
+
 def assert_same_together_and_alone(scenario, loop: str, labels: set[str], monkeypatch) -> None:
     """`run_scenario` simulates `scenario`'s trajectories together (`in_lockstep`, through the
     lockstep `loop`); each planner's status, events and metrics are what it gets run alone (`only`)."""
@@ -357,7 +364,8 @@ def assert_same_together_and_alone(scenario, loop: str, labels: set[str], monkey
             if key.endswith("_ms") or "per_s" in key:
                 continue  # the machine's, not the run's
             if isinstance(value, float) and np.isfinite(value):
-                assert got[key] == pytest.approx(value, rel=1e-9, abs=1e-12), (label, key)
+                rel = FIT_REL if key.startswith("ringing_") else 1e-9
+                assert got[key] == pytest.approx(value, rel=rel, abs=1e-12), (label, key)
             else:
                 assert got[key] == value, (label, key)
     assert batches == [1]  # alone, nothing shares a batch

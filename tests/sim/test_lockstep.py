@@ -4,6 +4,7 @@ divergence; and the cases it must leave to `simulate`."""
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import numpy as np
@@ -261,31 +262,61 @@ def test_one_reference_or_an_online_one_runs_alone_and_bad_input_is_refused(pand
         simulate_many(panda, refs, JI, durations_s=[0.5, -1.0, 0.5], plant=plant)
 
 
-def test_the_controllers_gravity_model_gives_mj_rne_at_rest(panda):
-    """`gravity_only` (contacts, constraints, springs, dampers, actuation and sensors off): its
-    forward pass's ``qfrc_bias`` at zero velocity is what `mj_rne` at rest gives on the model
-    itself, at random poses."""
+@pytest.mark.parametrize("payloads", [[], [Payload("link5", 2.0, np.array([0.05, -0.02, 0.1]))]])
+def test_the_controllers_gravity_from_the_plants_kinematics_is_mj_rne_at_rest(panda, payloads):
+    """`LinkGravity` on a batch of the plant (its links turned by motor plus deflection, a payload
+    the controller does not know merged into a body) against `mj_rne` at rest on the controller's
+    own model at the link angles, at random poses, scaled per joint."""
     import mujoco
     from mujoco.batch import Batch
 
-    from trajsim.plant.lockstep import gravity_only
+    from trajsim.plant.link_gravity import LinkGravity, link_gravity_applies
+    from trajsim.plant.model import plant_index
+    from trajsim.plant.run import _plant_model
+    from trajsim.sim.disturbances import add_payloads
 
-    model = panda.model
+    plant = plant_of(panda, {"preset": "realistic"})
+    model = add_payloads(_plant_model(panda, plant, 0.001), payloads)
+    index = plant_index(model, panda.spec.joint_names)
+    nominal = panda.model
+    assert link_gravity_applies(model, nominal, index.defl_jnt)
     rng = np.random.default_rng(5)
     lo, hi = panda.spec.limits.position_lower, panda.spec.limits.position_upper
-    poses = rng.uniform(lo, hi, (40, panda.dof))
-    batch = Batch(gravity_only(model), nsim=poses.shape[0], nthread=1)
-    bias = batch.qfrc_bias  # bound before the call that fills it
-    batch.qpos[:, panda.qpos_adr] = poses
+    motor, deflection = rng.uniform(lo, hi, (40, panda.dof)), rng.normal(0.0, 0.05, (40, panda.dof))
+    batch = Batch(model, nsim=motor.shape[0], nthread=1, persistent=True)
+    scale = rng.uniform(0.5, 2.0, panda.dof)
+    gravity = LinkGravity(batch, model, nominal, index.defl_jnt, scale)  # bound before the call that fills it
+    batch.qpos[:, index.motor_qpos], batch.qpos[:, index.defl_qpos] = motor, deflection
+    batch.qvel[:] = rng.normal(0.0, 1.0, batch.qvel.shape)  # gravity does not read the velocities
     batch.forward(None, mujoco.mjtStage.mjSTAGE_VEL)
-    data, g = mujoco.MjData(model), np.zeros(model.nv)
-    for i, q in enumerate(poses):
+    got = gravity()
+    data, g = mujoco.MjData(nominal), np.zeros(nominal.nv)
+    for i, q in enumerate(motor + deflection):
         data.qpos[panda.qpos_adr] = q
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_comPos(model, data)
-        mujoco.mj_rne(model, data, 0, g)
-        np.testing.assert_allclose(bias[i], g, rtol=0.0, atol=1e-12 * np.abs(g).max())
+        mujoco.mj_kinematics(nominal, data)
+        mujoco.mj_comPos(nominal, data)
+        mujoco.mj_rne(nominal, data, 0, g)
+        np.testing.assert_allclose(got[i], scale * g, rtol=0.0, atol=1e-12 * np.abs(g).max())
     assert np.abs(g).max() > 1.0  # gravity is on
+    if payloads:  # the plant's own gravity is another: the controller's model is what is read
+        assert not np.array_equal(model.body_mass, nominal.body_mass)
+
+
+def test_gravity_from_the_plant_needs_the_controllers_bodies_where_the_plant_has_them(panda):
+    """`link_gravity_applies` refuses a controller's model placed otherwise than the plant (a link
+    moved) or with joints the plant's link side lacks; those runs go one by one."""
+    from trajsim.plant.link_gravity import link_gravity_applies
+    from trajsim.plant.model import plant_index
+    from trajsim.plant.run import _plant_model
+
+    model = _plant_model(panda, plant_of(panda, {"preset": "realistic"}), 0.001)
+    index = plant_index(model, panda.spec.joint_names)
+    moved = copy.copy(panda.model)
+    moved.body_pos[3] += [0.0, 0.0, 0.01]
+    assert link_gravity_applies(model, panda.model, index.defl_jnt)
+    assert not link_gravity_applies(model, moved, index.defl_jnt)
+    assert not link_gravity_applies(model, panda.model, index.defl_jnt[:-1])
+    assert not link_gravity_applies(model, model, index.defl_jnt)  # the plant's 14 hinges, not the arm's 7
 
 
 def test_an_online_rows_share_is_the_sampled_law_less_the_sag_rate(panda, monkeypatch):

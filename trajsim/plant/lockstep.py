@@ -22,7 +22,6 @@ measurement noise from the seed; pushes and payloads are the scenario's, shared.
 
 from __future__ import annotations
 
-import copy
 from dataclasses import replace
 
 import mujoco
@@ -31,8 +30,15 @@ from mujoco.batch import Batch
 
 from trajsim.plant.config import PlantConfig
 from trajsim.plant.friction import gaz_friction_fn
+from trajsim.plant.link_gravity import LinkGravity, link_gravity_applies
 from trajsim.plant.loop import control_hold, measurement_noise
-from trajsim.plant.model import PlantIndex, link_and_motor_rows, prime_actuators, set_initial_state
+from trajsim.plant.model import (
+    PlantIndex,
+    link_and_motor_rows,
+    prime_actuators,
+    set_initial_state,
+    strided_index,
+)
 from trajsim.sim.controllers import motor_ids
 from trajsim.sim.dynamics import contiguous_index
 from trajsim.sim.joint_impedance import ImpedancePlan
@@ -43,16 +49,19 @@ _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _VELOCITY_STAGE = mujoco.mjtStage.mjSTAGE_VEL
 
 
-def impedance_lockstep_applies(robot, model: mujoco.MjModel, index: PlantIndex, plant: PlantConfig) -> bool:
+def impedance_lockstep_applies(robot, model: mujoco.MjModel, index: PlantIndex, plant: PlantConfig,
+                               nominal: mujoco.MjModel) -> bool:  # fmt: skip
     """Whether `impedance_lockstep` runs a joint_impedance on `plant`: elastic, with no torque-rate
     limit (the robot's own controller has none), its addresses evenly spaced (live views of the
-    batch's rows, not copies)."""
+    batch's rows, not copies), and the controller's model `nominal` one whose gravity the plant's
+    kinematics give (`link_gravity_applies`)."""
     if not plant.elastic or plant.torque_rate_limit is not None:
         return False
     motors = _motors(robot, model)
-    addresses = (index.motor_qpos, index.motor_dof, index.defl_qpos, index.defl_dof, motors)
-    nominal = (contiguous_index(robot.qpos_adr), contiguous_index(robot.dof_adr))
-    return all(isinstance(a, slice) for a in (*addresses, *nominal))
+    links = strided_index(index.defl_jnt)
+    addresses = (index.motor_qpos, index.motor_dof, index.defl_qpos, index.defl_dof, motors, links)
+    views = all(isinstance(a, slice) for a in addresses)
+    return views and link_gravity_applies(model, nominal, index.defl_jnt)
 
 
 def drive_lockstep_applies(variant: PidVariant, index: PlantIndex) -> bool:
@@ -79,88 +88,104 @@ def impedance_lockstep(
     """Run each sampled reference `refs[i]` (its own number of rows) under the joint_impedance
     `impedance` on `plant`; one log dict per run, as `plant_loop` gives it. `shares[i]`: the
     law's reference part along `refs[i]` (`ImpedancePlan.reference_share`); `xfrc`: the pushes
-    for the longest run's rows, or None; `body_rows[i]`: the rows whose body poses run i keeps."""
-    runs, dof, nominal = len(refs), robot.dof, impedance.model
+    for the longest run's rows, or None; `body_rows[i]`: the rows whose body poses run i keeps.
+
+    The law is `plant_loop`'s, its terms regrouped so that per step it is one matrix product of the
+    sensed state (module docstring); the controller's gravity comes from the plant's kinematics
+    (`LinkGravity`), which a persistent batch computes at each new state as it steps (``mj_step1``'s
+    stages, that the next step then continues from, as ``mj_step2`` does)."""
+    runs, dof = len(refs), robot.dof
     lengths = [r[0].shape[0] for r in refs]
     n = max(lengths)
     hold, rate = control_hold(plant, h)
     assert rate is None, "a joint_impedance has no torque-rate limit"
-    batch = Batch(model, nsim=runs, nthread=1)
-    gravity_batch = Batch(gravity_only(nominal), nsim=runs, nthread=1)
+    batch = Batch(model, nsim=runs, nthread=1, persistent=True)
     # An impedance starts with the link on the reference (its motor reference holds the gear's sag).
     _start(batch, model, index, replace(plant, link_sensing=True), [(q[0], qd[0]) for q, qd, _ in refs])
     motors = _motors(robot, model)
     mq, md, dq, dd = index.motor_qpos, index.motor_dof, index.defl_qpos, index.defl_dof
-    nqa, nda = contiguous_index(robot.qpos_adr), contiguous_index(robot.dof_adr)
+    gain = impedance.torque_gain
 
-    share = _padded(shares, n)
-    noise = [measurement_noise(plant, m, dof, seed) for m in lengths]
-    noise_q, noise_qd = _padded([z[0] for z in noise], n), _padded([z[1] for z in noise], n)
-    noisy = plant.noise_position > 0 or plant.noise_velocity > 0
+    # Live (runs, ...) views of the batch's state rows and of the fields each step computes. The
+    # sensed state is the rows' qpos and qvel, side by side in mjSTATE_INTEGRATION after the time.
+    qpos, qvel, ctrl, applied = batch.qpos, batch.qvel, batch.ctrl, batch.qfrc_applied
+    qacc, motor_frc = batch.qacc, batch.qfrc_actuator[:, md]
+    ee_xpos, ee_xmat = batch.site_xpos[:, robot.ee_site_id], batch.site_xmat[:, robot.ee_site_id]
+    nq, nv = model.nq, model.nv
+    time_size = mujoco.mj_stateSize(model, int(mujoco.mjtState.mjSTATE_TIME))
+    whole = batch.state[:, time_size : time_size + nq + nv]
+    assert np.shares_memory(whole[:, :nq], qpos) and np.shares_memory(whole[:, nq:], qvel), "state layout"
+    m_qd, applied_m, ctrl_m = qvel[:, md], applied[:, md], ctrl[:, motors]
+    xfrc_applied = batch.xfrc_applied.reshape(runs, -1)
+
+    # The law, u = B/B_theta (K theta~ + D thetad~ + g) - (1 - B/B_theta) tau_J with theta~ = theta_d
+    # - theta sensed and tau_J the gear's K_g delta + D_g deltad, regrouped as share + sensed @ law:
+    # share (scaled ahead) the reference's part; sensed the state as sensed (the motor angle in encoder
+    # counts, its resolution in the gains) beside the controller's gravity; law the gains on each column.
+    share = _padded([s * gain for s in shares], n)
+    width = nq + nv + dof
+    q_cols, qd_cols, g_cols = np.arange(nq), nq + np.arange(nv), nq + nv + np.arange(dof)
     res = plant.encoder_resolution
-    inv_res_a, res_a = np.full(dof, 1.0 / res if res > 0.0 else 0.0), np.full(dof, res)
+    count = res if res > 0.0 else 1.0  # rad per sensed unit of the motor angle
+    d_gear = plant.joint_damping if plant.joint_damping is not None else np.zeros(dof)
+    law = np.zeros((width, dof))
+    for cols, gains in (
+        (q_cols[mq], -gain * impedance.stiffness * count),
+        (qd_cols[md], -gain * impedance.damping),
+        (q_cols[dq], -(1.0 - gain) * plant.joint_stiffness),
+        (qd_cols[dd], -(1.0 - gain) * d_gear),
+        (g_cols, np.ones(dof)),  # the gravity, scaled ahead (`LinkGravity`'s scale)
+    ):
+        law[cols, np.arange(dof)] = gains
+    noise = [measurement_noise(plant, m, dof, seed) for m in lengths]
+    noisy = plant.noise_position > 0 or plant.noise_velocity > 0
+    if noisy:  # the sensed state's noise, on the motor's angle and velocity columns
+        sensed_noise = np.zeros((n, runs, nq + nv))
+        sensed_noise[:, :, q_cols[mq]] = _padded([z[0] for z in noise], n)
+        sensed_noise[:, :, qd_cols[md]] = _padded([z[1] for z in noise], n)
+    per_count = np.full(dof, 1.0 / count)
     friction = gaz_friction_fn(plant.identified, (runs, dof)) if plant.friction == "identified" else None
 
-    # Live (runs, ...) views of the batch's state rows and of the fields each step computes.
-    qpos, qvel, ctrl, applied = batch.qpos, batch.qvel, batch.ctrl, batch.qfrc_applied
-    qacc, frc_act, site_xpos, site_xmat = batch.qacc, batch.qfrc_actuator, batch.site_xpos, batch.site_xmat
-    m_q, m_qd, d_q, d_qd = qpos[:, mq], qvel[:, md], qpos[:, dq], qvel[:, dd]
-    applied_m, ctrl_m = applied[:, md], ctrl[:, motors]
-    link_q, gravity = gravity_batch.qpos[:, nqa], gravity_batch.qfrc_bias[:, nda]
-    xfrc_applied = batch.xfrc_applied.reshape(runs, -1)
-    sid = robot.ee_site_id
-
-    lqpos, lqvel, lqacc = (np.empty((n, runs, w)) for w in (model.nq, model.nv, model.nv))
+    lstate, lqacc = np.empty((n, runs, nq + nv)), np.empty((n, runs, nv))
     ltau, lee, ee_mat = np.empty((n, runs, dof)), np.empty((n, runs, 3)), np.empty((n, runs, 9))
     state = _Runs(batch, model, lengths, body_rows)
-    k_ji, d_ji, gain = impedance.stiffness, impedance.damping, impedance.torque_gain
-    k_gear = plant.joint_stiffness
-    d_gear = plant.joint_damping if plant.joint_damping is not None else np.zeros(dof)
-    rest_gain = 1.0 - gain
-    q_s, qd_s, new, tmp, tau_j = (np.empty((runs, dof)) for _ in range(5))
-    step = batch.step
+    sensed, u = np.empty((runs, width)), np.empty((runs, dof))
+    sensed_state, sensed_q = sensed[:, : nq + nv], sensed[:, mq]
+    link_gravity = LinkGravity(batch, model, impedance.model, index.defl_jnt, gain, out=sensed[:, nq + nv :])
+    step, vel = batch.step, int(_VELOCITY_STAGE)
+    batch.forward(None, _VELOCITY_STAGE)  # state 0's kinematics, as each step leaves the next's
     for k in range(n):
         state.start(k)
-        lqpos[k] = qpos
-        lqvel[k] = qvel
+        lstate[k] = whole
+        lee[k] = ee_xpos
+        ee_mat[k] = ee_xmat
+        state.keep_poses(k)
         if k % hold == 0:
             if noisy:
-                np.add(m_q, noise_q[k], q_s)
-                np.add(m_qd, noise_qd[k], qd_s)
+                np.add(whole, sensed_noise[k], sensed_state)
             else:
-                q_s[:], qd_s[:] = m_q, m_qd
-            if res > 0.0:
-                np.multiply(q_s, inv_res_a, q_s)
-                np.rint(q_s, q_s)
-                q_s *= res_a
-            np.add(m_q, d_q, link_q)  # gravity at the link angles, the impedance on the motor's
-            gravity_batch.forward(state.ids, _VELOCITY_STAGE)
-            np.multiply(k_ji, q_s, new)  # as plant_loop's, operation for operation
-            np.subtract(share[k], new, new)
-            np.subtract(new, np.multiply(d_ji, qd_s, tmp), new)
-            np.add(new, gravity, new)
-            np.multiply(k_gear, d_q, tau_j)
-            tau_j += np.multiply(d_gear, d_qd, tmp)
-            new *= gain
-            np.subtract(new, np.multiply(rest_gain, tau_j, tmp), ctrl_m)
+                sensed_state[:] = whole
+            if res > 0.0:  # the encoder's count, rint((q + noise) / resolution)
+                np.multiply(sensed_q, per_count, sensed_q)
+                np.rint(sensed_q, sensed_q)
+            link_gravity()
+            np.add(np.matmul(sensed, law, u), share[k], ctrl_m)
         if k == 0:
             _prime(batch, model, ctrl)
         if friction is not None:
             friction(m_qd, applied_m)
         if xfrc is not None:
             xfrc_applied[:] = xfrc[k]
-        step(state.ids)
+        step(state.ids, 1, vel)
         lqacc[k] = qacc
-        ltau[k] = frc_act[:, md]
-        lee[k] = site_xpos[:, sid]
-        ee_mat[k] = site_xmat[:, sid]
+        ltau[k] = motor_frc
         if not state.stepped(k):
             break
     out = []
     for i, ref in enumerate(refs):
         body_pos, body_quat = state.poses[i]
         log = {"tau": ltau[:, i], "ee_pos": lee[:, i], "body_pos": body_pos, "body_quat": body_quat}
-        log.update(link_and_motor_rows(index, lqpos[:, i], lqvel[:, i], lqacc[:, i]))
+        log.update(link_and_motor_rows(index, lstate[:, i, :nq], lstate[:, i, nq:], lqacc[:, i]))
         end = (state.rows[i], state.diverged_k[i], state.divergence[i])
         out.append(close_loop_log(log, ee_mat[:, i], ref, *end))
     return out
@@ -222,6 +247,7 @@ def drive_lockstep(
         step(state.ids)
         lqacc[k] = qacc
         lsens[k] = sens
+        state.keep_poses(k)
         if not state.stepped(k):
             break
     out = []
@@ -260,18 +286,23 @@ class _Runs:
             self.ids = np.array(self.active, np.int32)
 
     def stepped(self, k: int) -> bool:
-        """After step k: the runs MuJoCo found unstable stop there (as the one-run loops stop); the
-        others keep their body poses where due. False when no run is left."""
+        """After step k: the runs MuJoCo found unstable stop there (as the one-run loops stop). False
+        when no run is left."""
         if self._counters.tobytes() != self._seen:
             for i in [i for i in self.active if self._counters[i].any()]:
                 self.rows[i], self.diverged_k[i] = k, k
                 self.divergence[i] = bad_state_text(self._warning[i, :, 0], self._warning[i, :, 1])
                 self.active.remove(i)
             self.ids, self._seen = np.array(self.active, np.int32), self._counters.tobytes()
+        return bool(self.active)
+
+    def keep_poses(self, k: int) -> None:
+        """The body poses of the runs that keep step k's, while the batch's body fields hold step k's
+        state: after the step in `drive_lockstep` (one behind, as `mj_step` leaves them), before it in
+        `impedance_lockstep` (whose steps compute the stages of the state they reach)."""
         for i in self._keep.get(k, ()):
             self.poses[i][0][self._kept[i]], self.poses[i][1][self._kept[i]] = self._xpos[i], self._xquat[i]
             self._kept[i] += 1
-        return bool(self.active)
 
 
 def _motors(robot, model: mujoco.MjModel) -> slice | np.ndarray:
@@ -290,29 +321,6 @@ def _by_step(rows: list[np.ndarray]) -> dict[int, list[int]]:
     for i, steps in enumerate(rows):
         for k in steps.tolist():
             out.setdefault(k, []).append(i)
-    return out
-
-
-_NOT_GRAVITY = (
-    mujoco.mjtDisableBit.mjDSBL_CONSTRAINT,
-    mujoco.mjtDisableBit.mjDSBL_EQUALITY,
-    mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS,
-    mujoco.mjtDisableBit.mjDSBL_LIMIT,
-    mujoco.mjtDisableBit.mjDSBL_CONTACT,
-    mujoco.mjtDisableBit.mjDSBL_SPRING,
-    mujoco.mjtDisableBit.mjDSBL_DAMPER,
-    mujoco.mjtDisableBit.mjDSBL_ACTUATION,
-    mujoco.mjtDisableBit.mjDSBL_SENSOR,
-)
-"""What the controller's gravity leaves out: everything its forward pass would compute besides."""
-
-
-def gravity_only(model: mujoco.MjModel) -> mujoco.MjModel:
-    """`model` with `_NOT_GRAVITY` off: its ``qfrc_bias`` at zero velocity is g(q) as `mj_rne` at
-    rest gives it, bit for bit (tests/sim/test_lockstep.py), at a third less cost a forward pass."""
-    out = copy.copy(model)
-    for bit in _NOT_GRAVITY:
-        out.opt.disableflags |= int(bit)
     return out
 
 

@@ -157,7 +157,8 @@ def lockstep_model(
     if impedance is not None:
         model = add_payloads(_plant_model(robot, plant, h), payloads)
         index = plant_index(model, robot.spec.joint_names)
-        return (model, index, None) if impedance_lockstep_applies(robot, model, index, plant) else None
+        shares_batch = impedance_lockstep_applies(robot, model, index, plant, impedance.model)
+        return (model, index, None) if shares_batch else None
     drive = controller.kind == "pid_feedforward" and plant.torque_rate_limit is None
     if not drive or not plant.per_step or not drive_loop_applies(plant, h, online=False):
         return None
@@ -191,7 +192,7 @@ def run_plant_many(
     xfrc = push_schedule(model, [d for d in disturbances if isinstance(d, Push)], max(lengths), h)
     refs = [reference_samples(r, np.arange(m) * h) for r, m in zip(references, lengths, strict=True)]
     if impedance is not None:
-        shares = [impedance.reference_share(robot, *ref) for ref in refs]
+        shares = impedance.reference_shares(robot, refs)
         return impedance_lockstep(robot, model, index, plant, impedance, refs, shares, xfrc, h, seed,
                                   list(body_rows))  # fmt: skip
     kd = controller.gains(robot.dof)[1]

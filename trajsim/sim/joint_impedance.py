@@ -141,6 +141,18 @@ class ImpedancePlan:
         online generator's row by row, its deflection's rate then left out), so that per step only
         the measured part is computed."""
         ff, static = impedance_feedforward(self.model, robot, q, qd, qdd)
+        return self._share(q, qd, ff, static)
+
+    def reference_shares(self, robot: Robot, refs: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> list:
+        """`reference_share` of each (q, qd, qdd) in `refs`, their inverse dynamics one batch over all
+        their rows (the batch's fixed cost, `trajsim.sim.batch_inverse`, paid once, not per run)."""
+        q, qd, qdd = (np.concatenate(part) for part in zip(*refs, strict=True))
+        ff, static = impedance_feedforward(self.model, robot, q, qd, qdd)
+        ends = np.cumsum([r[0].shape[0] for r in refs])[:-1]
+        parts = (np.split(a, ends) for a in (q, qd, ff, static))
+        return [self._share(*row) for row in zip(*parts, strict=True)]
+
+    def _share(self, q: np.ndarray, qd: np.ndarray, ff: np.ndarray, static: np.ndarray) -> np.ndarray:
         theta, rate = q, qd
         if self.gear_stiffness is not None:
             sag = static / self.gear_stiffness
