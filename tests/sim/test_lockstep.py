@@ -17,10 +17,10 @@ from trajsim.sim.log import POSE_RATE_HZ
 from trajsim.trajectory import PiecewisePolynomial
 
 JI = ControllerConfig("joint_impedance")
-# Relative to each field's largest value. The rows are equal here bit for bit (the same MuJoCo
-# steps, the same numpy operations in the same order); the tolerance leaves a numpy whose SIMD
-# loops treat an array's tail apart its last bits, and is six orders below the physics (1e-5 rad
-# of sensor noise, a gravity term of 1e-3 N m and up).
+# Relative to each field's largest value. A drive's rows are equal here bit for bit (the same
+# MuJoCo steps, the same numpy operations in the same order); a joint_impedance's to rounding (its
+# law regrouped, its gravity from the plant's kinematics: ~1e-13). Six orders below the physics
+# (1e-5 rad of sensor noise, a gravity term of 1e-3 N m and up).
 ATOL = 1e-11
 
 

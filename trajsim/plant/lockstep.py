@@ -8,15 +8,18 @@ costs numpy's call overhead (~0.5 us), not its arithmetic; together they cost mo
 (`trajsim.plant.loop`). On (N, dof) arrays the same calls cost about the same, so a scenario's N
 planners run together share them. MuJoCo's `Batch` steps the N simulations, bit for bit as one
 MjData each would, and binds their state as live (N, ...) arrays, so nothing is gathered or
-scattered per step; the controller's gravity is a second `Batch` of its model (`forward` to the
-velocity stage: ``qfrc_bias`` at zero velocity).
+scattered per step.
 
-The numbers are `plant_loop`'s (`drive_loop`'s for a drive), operation for operation and in the
-same order (the law, the sensing's noise and quantisation, Gaz et al.'s friction, the prime of the
-lag and delay line): tests/sim/test_lockstep.py checks every logged row against them. Each run's
-state row (``mjSTATE_INTEGRATION``) holds all it carries from step to step: the actuators' lag
-and the PID plugin's integral (``act``), the delay line (``history``). Each run keeps its own length
-(a simulation that has reached its last row, or diverged, is no longer stepped) and its own
+A drive's numbers are `drive_loop`'s operation for operation, equal bit for bit. A joint_impedance's
+are `plant_loop`'s to rounding (~1e-13 relative): its law is the same sum, its terms regrouped
+into one matrix product of the sensed state, and its gravity at the link angles comes from the
+plant's own kinematics (`trajsim.plant.link_gravity`) where `plant_loop` runs ``mj_rne`` on the
+controller's model; for that the batch is persistent and each step computes the next state's
+position and velocity stages (``mj_step1``'s), which the next step continues from.
+tests/sim/test_lockstep.py checks every logged row against the one-run loops. Each run's state
+row (``mjSTATE_INTEGRATION``) holds all it carries from step to step: the actuators' lag and the
+PID plugin's integral (``act``), the delay line (``history``). Each run keeps its own length (a
+simulation that has reached its last row, or diverged, is no longer stepped) and its own
 measurement noise from the seed; pushes and payloads are the scenario's, shared.
 """
 
