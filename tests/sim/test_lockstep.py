@@ -279,7 +279,7 @@ def test_the_controllers_gravity_from_the_plants_kinematics_is_mj_rne_at_rest(pa
     model = add_payloads(_plant_model(panda, plant, 0.001), payloads)
     index = plant_index(model, panda.spec.joint_names)
     nominal = panda.model
-    assert link_gravity_applies(model, nominal, index.defl_jnt)
+    assert link_gravity_applies(model, nominal, index)
     rng = np.random.default_rng(5)
     lo, hi = panda.spec.limits.position_lower, panda.spec.limits.position_upper
     motor, deflection = rng.uniform(lo, hi, (40, panda.dof)), rng.normal(0.0, 0.05, (40, panda.dof))
@@ -304,19 +304,23 @@ def test_the_controllers_gravity_from_the_plants_kinematics_is_mj_rne_at_rest(pa
 
 def test_gravity_from_the_plant_needs_the_controllers_bodies_where_the_plant_has_them(panda):
     """`link_gravity_applies` refuses a controller's model placed otherwise than the plant (a link
-    moved) or with joints the plant's link side lacks; those runs go one by one."""
+    moved, a joint's zero turned) or with joints the plant's link side lacks; those runs go one by
+    one."""
     from trajsim.plant.link_gravity import link_gravity_applies
     from trajsim.plant.model import plant_index
     from trajsim.plant.run import _plant_model
 
     model = _plant_model(panda, plant_of(panda, {"preset": "realistic"}), 0.001)
     index = plant_index(model, panda.spec.joint_names)
-    moved = copy.copy(panda.model)
+    moved, turned = copy.copy(panda.model), copy.copy(panda.model)
     moved.body_pos[3] += [0.0, 0.0, 0.01]
-    assert link_gravity_applies(model, panda.model, index.defl_jnt)
-    assert not link_gravity_applies(model, moved, index.defl_jnt)
-    assert not link_gravity_applies(model, panda.model, index.defl_jnt[:-1])
-    assert not link_gravity_applies(model, model, index.defl_jnt)  # the plant's 14 hinges, not the arm's 7
+    turned.qpos0[2] += 0.1  # its zero angle another than the plant's
+    assert link_gravity_applies(model, panda.model, index)
+    assert not link_gravity_applies(model, moved, index)
+    assert not link_gravity_applies(model, turned, index)
+    short = dataclasses.replace(index, defl_jnt=index.defl_jnt[:-1])
+    assert not link_gravity_applies(model, panda.model, short)
+    assert not link_gravity_applies(model, model, index)  # the plant's 14 hinges, not the arm's 7
 
 
 def test_an_online_rows_share_is_the_sampled_law_less_the_sag_rate(panda, monkeypatch):

@@ -22,22 +22,27 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from trajsim.plant.model import strided_index
+from trajsim.plant.model import PlantIndex, strided_index
 
 _HINGE = int(mujoco.mjtJoint.mjJNT_HINGE)
 
 
-def link_gravity_applies(model: mujoco.MjModel, nominal: mujoco.MjModel, joints: np.ndarray) -> bool:
+def link_gravity_applies(model: mujoco.MjModel, nominal: mujoco.MjModel, index: PlantIndex) -> bool:
     """Whether `LinkGravity` gives `nominal`'s gravity from `model`'s kinematics: `nominal` is the
-    arm's hinges alone, on the bodies `model` has, placed alike (`joints`: the plant's link-side
-    joint ids, in `nominal`'s joint order), and no gravity compensation changes its g(q)."""
-    if nominal.nv != nominal.njnt or nominal.njnt != len(joints) or nominal.nbody != model.nbody:
+    arm's hinges alone, on the bodies `model` has, placed alike, its zero angles the plant's motor
+    plus deflection zeros (`index`: where the plant's hinges are, its link side in `nominal`'s
+    joint order), and no gravity compensation changes its g(q)."""
+    joints = index.defl_jnt
+    if joints is None or nominal.nv != nominal.njnt or nominal.njnt != len(joints):
+        return False
+    if nominal.nbody != model.nbody:
         return False
     tree, placed = ("body_parentid", "body_pos", "body_quat"), ("jnt_bodyid", "jnt_pos", "jnt_axis")
     same_tree = all(np.array_equal(getattr(nominal, f), getattr(model, f)) for f in tree)
     same_joints = all(np.array_equal(getattr(nominal, f), getattr(model, f)[joints]) for f in placed)
+    same_zero = np.array_equal(model.qpos0[index.motor_qpos] + model.qpos0[index.defl_qpos], nominal.qpos0)
     hinges = bool(np.all(nominal.jnt_type == _HINGE))
-    return same_tree and same_joints and hinges and not np.any(nominal.body_gravcomp)
+    return same_tree and same_joints and same_zero and hinges and not np.any(nominal.body_gravcomp)
 
 
 class LinkGravity:

@@ -64,7 +64,7 @@ def impedance_lockstep_applies(robot, model: mujoco.MjModel, index: PlantIndex, 
     links = strided_index(index.defl_jnt)
     addresses = (index.motor_qpos, index.motor_dof, index.defl_qpos, index.defl_dof, motors, links)
     views = all(isinstance(a, slice) for a in addresses)
-    return views and link_gravity_applies(model, nominal, index.defl_jnt)
+    return views and link_gravity_applies(model, nominal, index)
 
 
 def drive_lockstep_applies(variant: PidVariant, index: PlantIndex) -> bool:
