@@ -333,10 +333,12 @@ def _flat(d: dict, prefix: str = "") -> dict:
 
 
 FIT_REL = 1e-4
-"""The ringing's fit (`trajsim.metrics.vibration`) on logs equal to rounding, 1e-13 relative (the law
-regrouped in lockstep): on a ringing as small as these short moves leave (0.1-0.2 mrad at 65-75 Hz,
-near the sensor noise) its Levenberg-Marquardt stops in a flat valley, and the amplitude moves by up
-to 4e-6 relative, the frequency by 1.4e-6. Every other metric reads the same to 1e-9."""
+"""A joint_impedance's ringing fit (`trajsim.metrics.vibration`) together and alone: its logs are equal
+to rounding (the law regrouped in lockstep, its gravity from the plant's kinematics: the angles
+differ by ~2e-15 relative), and on a ringing as small as these short moves leave (0.1-0.2 mrad at
+65-75 Hz, near the sensor noise) the Levenberg-Marquardt stops in a flat valley: the amplitude moves
+by up to 4e-6 relative, the frequency by 1.4e-6 (and by 4e-6 to 8e-6 under 1e-13 of noise on the
+angles). Every other metric, and a drive's ringing (its lockstep equal bit for bit), to 1e-9."""
 
 
 def assert_same_together_and_alone(scenario, loop: str, labels: set[str], monkeypatch) -> None:
@@ -364,7 +366,8 @@ def assert_same_together_and_alone(scenario, loop: str, labels: set[str], monkey
             if key.endswith("_ms") or "per_s" in key:
                 continue  # the machine's, not the run's
             if isinstance(value, float) and np.isfinite(value):
-                rel = FIT_REL if key.startswith("ringing_") else 1e-9
+                fitted = key.startswith("ringing_") and loop == "impedance_lockstep"
+                rel = FIT_REL if fitted else 1e-9
                 assert got[key] == pytest.approx(value, rel=rel, abs=1e-12), (label, key)
             else:
                 assert got[key] == value, (label, key)

@@ -4,7 +4,6 @@ divergence; and the cases it must leave to `simulate`."""
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 
 import numpy as np
@@ -19,8 +18,10 @@ from trajsim.trajectory import PiecewisePolynomial
 JI = ControllerConfig("joint_impedance")
 # Relative to each field's largest value. A drive's rows are equal here bit for bit (the same
 # MuJoCo steps, the same numpy operations in the same order); a joint_impedance's to rounding (its
-# law regrouped, its gravity from the plant's kinematics: ~1e-13). Six orders below the physics
-# (1e-5 rad of sensor noise, a gravity term of 1e-3 N m and up).
+# law regrouped, its gravity from the plant's kinematics): the accelerations, the widest, by up to
+# 5e-12 over 10 s, and a sensed angle could round to the next encoder count where the two straddle
+# a half count (about once in 10^9 updates: these tests make some 10^5). Six orders below the
+# physics (1e-5 rad of sensor noise, a gravity term of 1e-3 N m and up).
 ATOL = 1e-11
 
 
@@ -260,67 +261,6 @@ def test_one_reference_or_an_online_one_runs_alone_and_bad_input_is_refused(pand
         simulate_many(panda, refs[:2], JI, durations_s=durations, plant=plant)
     with pytest.raises(ValueError, match="duration_s"):
         simulate_many(panda, refs, JI, durations_s=[0.5, -1.0, 0.5], plant=plant)
-
-
-@pytest.mark.parametrize("payloads", [[], [Payload("link5", 2.0, np.array([0.05, -0.02, 0.1]))]])
-def test_the_controllers_gravity_from_the_plants_kinematics_is_mj_rne_at_rest(panda, payloads):
-    """`LinkGravity` on a batch of the plant (its links turned by motor plus deflection, a payload
-    the controller does not know merged into a body) against `mj_rne` at rest on the controller's
-    own model at the link angles, at random poses, scaled per joint."""
-    import mujoco
-    from mujoco.batch import Batch
-
-    from trajsim.plant.link_gravity import LinkGravity, link_gravity_applies
-    from trajsim.plant.model import plant_index
-    from trajsim.plant.run import _plant_model
-    from trajsim.sim.disturbances import add_payloads
-
-    plant = plant_of(panda, {"preset": "realistic"})
-    model = add_payloads(_plant_model(panda, plant, 0.001), payloads)
-    index = plant_index(model, panda.spec.joint_names)
-    nominal = panda.model
-    assert link_gravity_applies(model, nominal, index)
-    rng = np.random.default_rng(5)
-    lo, hi = panda.spec.limits.position_lower, panda.spec.limits.position_upper
-    motor, deflection = rng.uniform(lo, hi, (40, panda.dof)), rng.normal(0.0, 0.05, (40, panda.dof))
-    batch = Batch(model, nsim=motor.shape[0], nthread=1, persistent=True)
-    scale = rng.uniform(0.5, 2.0, panda.dof)
-    gravity = LinkGravity(batch, model, nominal, index.defl_jnt, scale)  # bound before the call that fills it
-    batch.qpos[:, index.motor_qpos], batch.qpos[:, index.defl_qpos] = motor, deflection
-    batch.qvel[:] = rng.normal(0.0, 1.0, batch.qvel.shape)  # gravity does not read the velocities
-    batch.forward(None, mujoco.mjtStage.mjSTAGE_VEL)
-    got = gravity()
-    data, g = mujoco.MjData(nominal), np.zeros(nominal.nv)
-    for i, q in enumerate(motor + deflection):
-        data.qpos[panda.qpos_adr] = q
-        mujoco.mj_kinematics(nominal, data)
-        mujoco.mj_comPos(nominal, data)
-        mujoco.mj_rne(nominal, data, 0, g)
-        np.testing.assert_allclose(got[i], scale * g, rtol=0.0, atol=1e-12 * np.abs(g).max())
-    assert np.abs(g).max() > 1.0  # gravity is on
-    if payloads:  # the plant's own gravity is another: the controller's model is what is read
-        assert not np.array_equal(model.body_mass, nominal.body_mass)
-
-
-def test_gravity_from_the_plant_needs_the_controllers_bodies_where_the_plant_has_them(panda):
-    """`link_gravity_applies` refuses a controller's model placed otherwise than the plant (a link
-    moved, a joint's zero turned) or with joints the plant's link side lacks; those runs go one by
-    one."""
-    from trajsim.plant.link_gravity import link_gravity_applies
-    from trajsim.plant.model import plant_index
-    from trajsim.plant.run import _plant_model
-
-    model = _plant_model(panda, plant_of(panda, {"preset": "realistic"}), 0.001)
-    index = plant_index(model, panda.spec.joint_names)
-    moved, turned = copy.copy(panda.model), copy.copy(panda.model)
-    moved.body_pos[3] += [0.0, 0.0, 0.01]
-    turned.qpos0[2] += 0.1  # its zero angle another than the plant's
-    assert link_gravity_applies(model, panda.model, index)
-    assert not link_gravity_applies(model, moved, index)
-    assert not link_gravity_applies(model, turned, index)
-    short = dataclasses.replace(index, defl_jnt=index.defl_jnt[:-1])
-    assert not link_gravity_applies(model, panda.model, short)
-    assert not link_gravity_applies(model, model, index)  # the plant's 14 hinges, not the arm's 7
 
 
 def test_an_online_rows_share_is_the_sampled_law_less_the_sag_rate(panda, monkeypatch):

@@ -12,9 +12,11 @@ only the mass-weighted centres each joint carries:
     g_j(q) = -\big(\textstyle\sum_{i \in \mathrm{sub}(j)} m_i c_i - M_j p_j\big) \cdot (g \times a_j),
 
 with :math:`m_i, c_i` the controller's masses and centres (placed by the plant's frames),
-:math:`M_j` the mass of joint j's subtree, :math:`p_j, a_j` its anchor and axis: six numpy calls
-on (runs, dof, 3) arrays, shared by the runs. `tests/sim/test_lockstep.py` holds it to ``mj_rne``
-at rest on the controller's model, with payloads on the plant.
+:math:`M_j` the mass of joint j's subtree, :math:`p_j, a_j` its anchor and axis: three numpy calls
+on (runs, dof, 3) arrays, shared by the runs (six where a payload moves a body's centre).
+`tests/sim/test_link_gravity.py` holds it to ``mj_rne`` at rest on the controller's model: the
+Panda with a payload on the plant, and arms with joint offsets, zero angles, a tilted or no gravity
+and fixed bodies.
 """
 
 from __future__ import annotations
@@ -29,20 +31,21 @@ _HINGE = int(mujoco.mjtJoint.mjJNT_HINGE)
 
 def link_gravity_applies(model: mujoco.MjModel, nominal: mujoco.MjModel, index: PlantIndex) -> bool:
     """Whether `LinkGravity` gives `nominal`'s gravity from `model`'s kinematics: `nominal` is the
-    arm's hinges alone, on the bodies `model` has, placed alike, its zero angles the plant's motor
-    plus deflection zeros (`index`: where the plant's hinges are, its link side in `nominal`'s
-    joint order), and no gravity compensation changes its g(q)."""
+    arm's hinges alone, one to a body (a body with two gains its deflection hinges after both motor
+    hinges, and turns otherwise than the controller's), on the bodies `model` has, placed alike,
+    its zero angles the plant's motor plus deflection zeros (`index`: where the plant's hinges are,
+    its link side in `nominal`'s joint order)."""
     joints = index.defl_jnt
     if joints is None or nominal.nv != nominal.njnt or nominal.njnt != len(joints):
         return False
-    if nominal.nbody != model.nbody:
+    if np.unique(nominal.jnt_bodyid).size != nominal.njnt:
         return False
     tree, placed = ("body_parentid", "body_pos", "body_quat"), ("jnt_bodyid", "jnt_pos", "jnt_axis")
     same_tree = all(np.array_equal(getattr(nominal, f), getattr(model, f)) for f in tree)
     same_joints = all(np.array_equal(getattr(nominal, f), getattr(model, f)[joints]) for f in placed)
     same_zero = np.array_equal(model.qpos0[index.motor_qpos] + model.qpos0[index.defl_qpos], nominal.qpos0)
     hinges = bool(np.all(nominal.jnt_type == _HINGE))
-    return same_tree and same_joints and same_zero and hinges and not np.any(nominal.body_gravcomp)
+    return same_tree and same_joints and same_zero and hinges
 
 
 class LinkGravity:

@@ -11,11 +11,17 @@ MjData each would, and binds their state as live (N, ...) arrays, so nothing is 
 scattered per step.
 
 A drive's numbers are `drive_loop`'s operation for operation, equal bit for bit. A joint_impedance's
-are `plant_loop`'s to rounding (~1e-13 relative): its law is the same sum, its terms regrouped
-into one matrix product of the sensed state, and its gravity at the link angles comes from the
-plant's own kinematics (`trajsim.plant.link_gravity`) where `plant_loop` runs ``mj_rne`` on the
-controller's model; for that the batch is persistent and each step computes the next state's
-position and velocity stages (``mj_step1``'s), which the next step continues from.
+are `plant_loop`'s to rounding: its law is the same sum, its terms regrouped into one matrix
+product of the sensed state, and its gravity at the link angles comes from the plant's own
+kinematics (`trajsim.plant.link_gravity`) where `plant_loop` runs ``mj_rne`` on the controller's
+model; for that the batch is persistent and each step computes the next state's position and
+velocity stages (``mj_step1``'s), which the next step continues from. The angles then differ by
+~1e-14 rad, the accelerations by up to ~5e-12 of their largest over 10 s. Two consequences of the
+rounding, both far below the physics: where the encoder's rounding of a sensed angle falls within
+it of a half count (about once in 10^9 updates) the two read one count apart at that step and
+~1e-7 rad apart after it; and a step that integrates into a NaN or huge angle or velocity
+(mjWARN_BADQPOS, BADQVEL) is found by that step's stages, one row before `plant_loop`'s next step
+finds it (a bad acceleration or command, the way a realistic run diverges, at the same row).
 tests/sim/test_lockstep.py checks every logged row against the one-run loops. Each run's state
 row (``mjSTATE_INTEGRATION``) holds all it carries from step to step: the actuators' lag and the
 PID plugin's integral (``act``), the delay line (``history``). Each run keeps its own length (a
