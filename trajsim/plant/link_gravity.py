@@ -34,9 +34,11 @@ def link_gravity_applies(model: mujoco.MjModel, nominal: mujoco.MjModel, index: 
     arm's hinges alone, one to a body (a body with two gains its deflection hinges after both motor
     hinges, and turns otherwise than the controller's), on the bodies `model` has, placed alike,
     its zero angles the plant's motor plus deflection zeros (`index`: where the plant's hinges are,
-    its link side in `nominal`'s joint order)."""
+    its link side in `nominal`'s joint order, evenly spaced for live views of their anchors and axes)."""
     joints = index.defl_jnt
     if joints is None or nominal.nv != nominal.njnt or nominal.njnt != len(joints):
+        return False
+    if not isinstance(strided_index(joints), slice):
         return False
     if np.unique(nominal.jnt_bodyid).size != nominal.njnt:
         return False

@@ -46,7 +46,6 @@ from trajsim.plant.model import (
     link_and_motor_rows,
     prime_actuators,
     set_initial_state,
-    strided_index,
 )
 from trajsim.sim.controllers import motor_ids
 from trajsim.sim.dynamics import contiguous_index
@@ -67,8 +66,7 @@ def impedance_lockstep_applies(robot, model: mujoco.MjModel, index: PlantIndex, 
     if not plant.elastic or plant.torque_rate_limit is not None:
         return False
     motors = _motors(robot, model)
-    links = strided_index(index.defl_jnt)
-    addresses = (index.motor_qpos, index.motor_dof, index.defl_qpos, index.defl_dof, motors, links)
+    addresses = (index.motor_qpos, index.motor_dof, index.defl_qpos, index.defl_dof, motors)
     views = all(isinstance(a, slice) for a in addresses)
     return views and link_gravity_applies(model, nominal, index)
 
